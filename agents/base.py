@@ -1,0 +1,111 @@
+"""The Agent protocol: declared reads and writes, and one pure step.
+
+An agent is a small object with two class attributes and one method::
+
+    class Attraction:
+        reads = (keys.POSES, keys.SCENE)
+        writes = (keys.LEADER_MOTION,)
+
+        def step(self, snapshot: Snapshot) -> Contribution:
+            ...
+            return Contribution({keys.LEADER_MOTION: Motion(translation=(...))})
+
+``step`` must be a function of its snapshot (and of the agent's constructor
+parameters): no clock, no randomness that is not seeded from the snapshot, no
+memory between steps beyond caches of pure functions. That is what lets a run
+replay bit for bit. The framework (``runner.py``) owns the bus, the rate λ_i,
+the normalisation by Δ_pos / Δ_or and the check that a contribution touches
+only declared keys.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator, Mapping
+from typing import Any, ClassVar, Protocol, runtime_checkable
+
+from ardoise.bus import messages as m
+from ardoise.bus.keys import Key
+from ardoise.errors import MissingKey, UndeclaredWrite
+
+
+class Snapshot(Mapping[Key, Any]):
+    """The blackboard as of one tick: read-only, keyed by registry keys."""
+
+    __slots__ = ("tick", "_values", "control")
+
+    def __init__(self, tick: int, values: Mapping[Key, m.Message], control: m.ControlState | None = None) -> None:
+        self.tick = tick
+        self._values = dict(values)
+        self.control = control
+
+    def __getitem__(self, key: Key) -> Any:
+        try:
+            return self._values[key]
+        except KeyError:
+            present = ", ".join(sorted(k.name for k in self._values)) or "none"
+            raise MissingKey(f"snapshot of tick {self.tick} has no {key.name}; keys present: {present}") from None
+
+    def __contains__(self, key: object) -> bool:
+        return key in self._values
+
+    def __iter__(self) -> Iterator[Key]:
+        return iter(self._values)
+
+    def __len__(self) -> int:
+        return len(self._values)
+
+    @property
+    def delta_pos(self) -> float:
+        """Δ_pos in force at this tick [m]."""
+        return self.control.delta_pos if self.control else 1.0
+
+    @property
+    def delta_or(self) -> float:
+        """Δ_or in force at this tick [rad]."""
+        return self.control.delta_or if self.control else 1.0
+
+
+class Contribution(Mapping[Key, m.Motion]):
+    """What an agent asks for at one tick: a value per written key."""
+
+    __slots__ = ("_values",)
+
+    def __init__(self, values: Mapping[Key, m.Motion] | None = None) -> None:
+        self._values = dict(values or {})
+
+    def __getitem__(self, key: Key) -> m.Motion:
+        return self._values[key]
+
+    def __iter__(self) -> Iterator[Key]:
+        return iter(self._values)
+
+    def __len__(self) -> int:
+        return len(self._values)
+
+    def __repr__(self) -> str:
+        return f"Contribution({ {k.name: v for k, v in self._values.items()} })"
+
+    def check(self, agent: str, writes: tuple[Key, ...]) -> None:
+        """Raise :class:`UndeclaredWrite` if this touches a key not in ``writes``."""
+        declared = {k.name for k in writes}
+        for key, value in self._values.items():
+            if key.name not in declared:
+                raise UndeclaredWrite(
+                    f"agent {agent} wrote {key.name}, which it did not declare; declared writes: {', '.join(sorted(declared)) or 'none'}"
+                )
+            if not isinstance(value, key.type):
+                raise TypeError(f"agent {agent} wrote {type(value).__name__} on {key.name}, expected {key.type.__name__}")
+
+    def to_message(self, agent: str, tick: int) -> m.Contribution:
+        deltas = {k.name: v for k, v in sorted(self._values.items(), key=lambda kv: kv[0].name)}
+        return m.Contribution(tick=tick, agent=agent, deltas=deltas)
+
+
+@runtime_checkable
+class Agent(Protocol):
+    """An elementary agent of the paper (section 2.2): acts on the blackboard only."""
+
+    reads: ClassVar[tuple[Key, ...]]
+    writes: ClassVar[tuple[Key, ...]]
+
+    def step(self, snapshot: Snapshot) -> Contribution: ...

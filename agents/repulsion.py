@@ -1,0 +1,84 @@
+"""Repulsion agent (paper, section 3.2): push the leading body out of collision.
+
+Collision criterion: the signed distance s between the leading body and the
+rest of the scene, from python-fcl: the clearance when apart, minus the
+penetration depth (the paper's D_max) when they intersect. The paper prefers
+the intersection length because its VR software only had polyhedral surfaces;
+fcl gives penetration depth directly for primitives and meshes, and unlike
+D_move it needs nothing but the blackboard at one instant.
+
+The cost is c = max(0, margin - s): zero beyond the margin, growing as the
+body gets closer and then deeper. Its gradient over the six pose variables
+(x, y, z and a rotation vector) is taken by central finite differences; the
+request is -∇c normalised to a unit direction and weighted by c / margin
+(times ``gain``), in units of Δ_pos / Δ_or.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ardoise.agents.base import Contribution, Snapshot
+from ardoise.agents.geometry import leader_pose
+from ardoise.bus import keys
+from ardoise.bus import messages as m
+from ardoise.errors import InvalidParameter
+from ardoise.sim.collision import CollisionWorld
+from ardoise.sim.rotations import quat_to_matrix, rotvec_to_matrix
+
+_AXES = np.eye(3)
+
+
+class Repulsion:
+    reads = (keys.SCENE, keys.POSES)
+    writes = (keys.LEADER_MOTION,)
+
+    def __init__(self, margin_m: float = 0.03, gain: float = 1.0, step_m: float = 1e-3, step_rad: float = 2e-3, rotate: bool = True) -> None:
+        if margin_m <= 0 or step_m <= 0 or step_rad <= 0 or gain <= 0:
+            raise InvalidParameter(f"margin_m, gain, step_m and step_rad must be > 0, got {margin_m}, {gain}, {step_m}, {step_rad}")
+        self.margin_m, self.gain, self.step_m, self.step_rad, self.rotate = margin_m, gain, step_m, step_rad, rotate
+        self._scene: m.Scene | None = None
+        self._world: CollisionWorld | None = None
+
+    def _collision_world(self, scene: m.Scene) -> CollisionWorld:
+        if self._scene is not scene and self._scene != scene:  # a cache of a pure function of the scene
+            self._world = CollisionWorld(scene)
+            self._scene = scene
+        assert self._world is not None
+        return self._world
+
+    def cost(self, world: CollisionWorld, position: np.ndarray, rotation: np.ndarray) -> float:
+        return max(0.0, self.margin_m - world.signed_distance(position, rotation))
+
+    def gradient(self, world: CollisionWorld, position: np.ndarray, rotation: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Central differences of the cost over translation [1/1] and rotation [m/rad]."""
+        gt = np.zeros(3)
+        gr = np.zeros(3)
+        for i in range(3):
+            h = self.step_m * _AXES[i]
+            gt[i] = (self.cost(world, position + h, rotation) - self.cost(world, position - h, rotation)) / (2 * self.step_m)
+        if self.rotate:
+            for i in range(3):
+                w = self.step_rad * _AXES[i]
+                plus = self.cost(world, position, rotvec_to_matrix(w) @ rotation)
+                minus = self.cost(world, position, rotvec_to_matrix(-w) @ rotation)
+                gr[i] = (plus - minus) / (2 * self.step_rad)
+        return gt, gr
+
+    def step(self, snapshot: Snapshot) -> Contribution:
+        scene: m.Scene = snapshot[keys.SCENE]
+        world = self._collision_world(scene)
+        pose = leader_pose(scene, snapshot[keys.POSES])
+        position = np.asarray(pose.position, float)
+        rotation = quat_to_matrix(pose.orientation)
+        c = self.cost(world, position, rotation)
+        if c <= 0.0:
+            return Contribution()
+        gt, gr = self.gradient(world, position, rotation)
+        n = float(np.linalg.norm(np.concatenate([gt, gr * self.margin_m])))
+        if n == 0.0:
+            return Contribution()
+        weight = self.gain * min(4.0, c / self.margin_m)
+        t = -weight * gt / n
+        r = -weight * gr * self.margin_m / n
+        return Contribution({keys.LEADER_MOTION: m.Motion(translation=tuple(t.tolist()), rotation=tuple(r.tolist()))})

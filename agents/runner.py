@@ -1,0 +1,165 @@
+"""The agent runner: the only bus code an agent needs.
+
+It subscribes to the keys the agent reads and to the tick, keeps a short history
+of every version it has seen, and when a tick lists the agent as due it builds
+the snapshot of exactly the versions the tick names (``Tick.versions``), calls
+``step``, checks that the contribution writes only declared keys and holds only
+finite values, and publishes it. A step that raises or breaks its declaration
+still answers the tick, with an empty contribution carrying the error, so the
+barrier closes and the run goes on; the error is logged and recorded.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+from collections import deque
+from typing import Any
+
+from ardoise.agents.base import Agent, Contribution, Snapshot
+from ardoise.bus import codec, keys
+from ardoise.bus import messages as m
+from ardoise.bus.blackboard import Bus
+from ardoise.bus.keys import Key
+from ardoise.errors import DecodeError
+
+log = logging.getLogger(__name__)
+
+HISTORY = 512  # versions kept per key (realtime agents may lag a few ticks)
+
+
+def reads_of(agent: Agent) -> tuple[Key, ...]:
+    """The agent's reads, plus CONTROL which every snapshot carries."""
+    reads = tuple(agent.reads)
+    return reads if keys.CONTROL in reads else reads + (keys.CONTROL,)
+
+
+def compute(agent: Agent, name: str, snapshot: Snapshot) -> m.Contribution:
+    """Run one step and turn its result, or its failure, into a bus message."""
+    try:
+        contribution = agent.step(snapshot)
+        if not isinstance(contribution, Contribution):
+            raise TypeError(f"step must return a Contribution, got {type(contribution).__name__}")
+        contribution.check(name, tuple(agent.writes))
+        return contribution.to_message(name, snapshot.tick)
+    except Exception as exc:  # an agent's bug must not take the run down
+        text = f"{type(exc).__name__}: {exc}"
+        log.error("agent %s failed at tick %d: %s", name, snapshot.tick, text)
+        return m.Contribution(tick=snapshot.tick, agent=name, error=text[:1000])
+
+
+class AgentRunner:
+    """Runs one agent against the bus until the master's stop tick."""
+
+    def __init__(self, bus: Bus, name: str, agent: Agent, kind: str = "") -> None:
+        self.bus = bus
+        self.name = name
+        self.agent = agent
+        self.kind = kind or f"{type(agent).__module__}:{type(agent).__qualname__}"
+        self._reads = reads_of(agent)
+        self._history: dict[str, dict[int, Any]] = {k.name: {} for k in self._reads}
+        self._order: dict[str, deque[int]] = {k.name: deque() for k in self._reads}
+        self._pending: deque[m.Tick] = deque()
+        self._lock = threading.Lock()
+        self._done = threading.Event()
+        self._last_tick = -1
+        self.steps = 0
+
+    # -- bus callbacks -----------------------------------------------------------------
+    def _remember(self, key: Key, msg: Any) -> None:
+        hist, order = self._history[key.name], self._order[key.name]
+        if msg.tick in hist:
+            return
+        hist[msg.tick] = msg
+        order.append(msg.tick)
+        while len(order) > HISTORY:
+            hist.pop(order.popleft(), None)
+
+    def _on_state(self, key: Key, msg: Any, writer: str) -> None:
+        with self._lock:
+            self._remember(key, msg)
+            self._drain()
+
+    def _on_tick(self, key: Key, tick: m.Tick, writer: str) -> None:
+        with self._lock:
+            if tick.tick <= self._last_tick:
+                return  # a duplicate (late-join query and live sample)
+            self._last_tick = tick.tick
+            if tick.stop:
+                self._done.set()
+                return
+            if self.name in tick.due:
+                self._pending.append(tick)
+                self._drain()
+
+    # -- stepping ------------------------------------------------------------------------
+    def _snapshot(self, tick: m.Tick) -> Snapshot | None:
+        values: dict[Key, Any] = {}
+        for key in self._reads:
+            version = tick.versions.get(key.name)
+            if version is None:
+                continue  # not on the blackboard yet at this tick
+            msg = self._history[key.name].get(version)
+            if msg is None:
+                return None  # that version has not arrived yet
+            values[key] = msg
+        control = values.get(keys.CONTROL)
+        if keys.CONTROL not in self.agent.reads:
+            values.pop(keys.CONTROL, None)
+        return Snapshot(tick.tick, values, control)
+
+    def _drain(self) -> None:
+        while self._pending:
+            snapshot = self._snapshot(self._pending[0])
+            if snapshot is None:
+                return
+            self._pending.popleft()
+            msg = compute(self.agent, self.name, snapshot)
+            self.bus.put(keys.CONTRIBUTION(self.name), msg, express=True)
+            self.steps += 1
+
+    # -- life cycle --------------------------------------------------------------------------
+    def _late_join(self) -> None:
+        latest = self.bus.query_latest()
+        wanted = {k.name: k for k in self._reads}
+        tick_payload = latest.pop(keys.TICK.name, None)
+        with self._lock:
+            for name, (payload, writer) in latest.items():
+                key = wanted.get(name)
+                if key is None:
+                    continue
+                try:
+                    self._remember(key, codec.decode(key, payload, writer))
+                except DecodeError as exc:
+                    self.bus.reject(exc)
+        if tick_payload is not None:
+            try:
+                tick = codec.decode(keys.TICK, tick_payload[0], tick_payload[1])
+            except DecodeError as exc:
+                self.bus.reject(exc)
+            else:
+                self._on_tick(keys.TICK, tick, tick_payload[1])
+
+    def start(self) -> None:
+        for key in self._reads:
+            self.bus.subscribe(key, self._on_state)
+        self.bus.subscribe(keys.TICK, self._on_tick)
+        self._late_join()
+        self.bus.put(
+            keys.AGENT_INFO(self.name),
+            m.AgentInfo(
+                tick=max(self._last_tick, 0),
+                agent=self.name,
+                kind=self.kind,
+                reads=[k.name for k in self.agent.reads],
+                writes=[k.name for k in self.agent.writes],
+            ),
+        )
+        self.bus.declare_alive()
+
+    def wait(self, timeout_s: float | None = None) -> bool:
+        """Block until the run's stop tick; False if ``timeout_s`` passed first."""
+        return self._done.wait(timeout_s)
+
+    def stop(self) -> None:
+        self._done.set()

@@ -1,0 +1,187 @@
+"""The ``ardoise`` command: one entry point, one subcommand per job."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from importlib import resources
+from pathlib import Path
+
+import msgspec
+
+from ardoise.errors import ArdoiseError
+
+PROCESS_COMMANDS = {
+    "sim": "ardoise.sim.process",
+    "agent": "ardoise.agents.process",
+    "device": "ardoise.devices.process",
+    "record": "ardoise.recordings.process",
+}
+
+
+def scenario_path(name: str) -> Path:
+    """The launch file of a built-in scenario, or ``name`` itself if it is a file."""
+    p = Path(name)
+    if p.suffix in (".yaml", ".yml") and p.exists():
+        return p
+    root = resources.files("ardoise.scenarios")
+    candidate = Path(str(root)) / name / "launch.yaml"
+    if not candidate.exists():
+        known = sorted(d.name for d in Path(str(root)).iterdir() if (d / "launch.yaml").exists())
+        raise ArdoiseError(f"unknown scenario {name!r}: expected one of {', '.join(known)} or a launch .yaml file")
+    return candidate
+
+
+def _print_outcome(result, out) -> None:
+    o = result.outcome or {}
+    out(
+        "\n".join(
+            [
+                "",
+                "outcome",
+                f"  reached          {o.get('reached')}",
+                f"  ticks            {o.get('ticks')}",
+                f"  wall time        {o.get('wall_s')} s (run loop), {result.wall_s:.2f} s with process start-up",
+                f"  min clearance    {o.get('min_clearance_m')} m",
+                f"  max penetration  {o.get('max_penetration_m')} m",
+                f"  path length      {o.get('path_length_m')} m",
+                f"  recording        {result.recording if result.recording else 'off'}",
+                f"  exit code        {result.code}" + (f" ({'; '.join(result.failures)})" if result.failures else ""),
+            ]
+        )
+    )
+
+
+def cmd_launch(args: argparse.Namespace) -> int:
+    from ardoise.bus import launch as launchfile
+    from ardoise.bus import launcher
+
+    path = scenario_path(args.file)
+    launch = launchfile.load(path)
+    overrides = {}
+    if args.max_ticks is not None:
+        overrides["max_ticks"] = args.max_ticks
+    if args.mode is not None:
+        overrides["mode"] = args.mode
+    if args.no_record:
+        overrides["record"] = launchfile.RecordEntry(enabled=False)
+    if overrides:
+        launch = msgspec.structs.replace(launch, spec=msgspec.structs.replace(launch.spec, **overrides))
+    out_dir = Path(args.out)
+    recording = Path(args.record) if args.record else None
+    if recording is None and launch.spec.record.enabled:
+        recording = out_dir / f"{launch.run_id}.mcap"
+    result = launcher.run(launch, out_dir, recording=recording, quiet=args.quiet)
+    _print_outcome(result, print)
+    if args.require_goal and not (result.outcome or {}).get("reached"):
+        return 4 if result.code == 0 else result.code
+    return result.code
+
+
+def cmd_info(args: argparse.Namespace) -> int:
+    from ardoise.recordings.info import info
+    from ardoise.recordings.mcapfile import read
+
+    i = info(read(args.file))
+    if args.json:
+        print(json.dumps(i.__dict__, indent=2, default=str))
+    else:
+        print("\n".join(i.lines()))
+    return 0
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    from ardoise.recordings import replay
+
+    if args.play:
+        return replay.play(Path(args.file), speed=args.speed, connect=args.connect)
+    return replay.verify_cli(Path(args.file), Path(args.out), times=args.times)
+
+
+def cmd_control(args: argparse.Namespace) -> int:
+    from ardoise.bus import keys
+    from ardoise.bus import messages as m
+    from ardoise.bus.blackboard import Bus
+    from ardoise.bus.session import BusConfig
+
+    req = m.ControlRequest(
+        tick=-1, sender="cli", agent=args.agent, rate=args.rate,
+        paused=True if args.pause else (False if args.work else None),
+        delta_pos=args.delta_pos, delta_or=args.delta_or,
+    )
+    with Bus(BusConfig(mode="peer", connect=args.connect), args.run, "control-cli") as bus:
+        pub = bus.publisher(keys.CONTROL_REQUEST)
+        end = time.monotonic() + 5.0
+        while pub.matching_status.matching is False and time.monotonic() < end:
+            time.sleep(0.02)  # waiting for the master's subscription to be known, with a deadline
+        bus.put(keys.CONTROL_REQUEST, req)
+    print(f"sent {req}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="ardoise", description=__doc__)
+    sub = p.add_subparsers(dest="command", required=True)
+
+    for name in ("launch", "run"):
+        sp = sub.add_parser(name, help="run a launch file" if name == "launch" else "run a built-in scenario (e.g. trap)")
+        sp.add_argument("file", help="launch .yaml file" if name == "launch" else "scenario name or launch file")
+        sp.add_argument("--out", default="runs", help="folder for recordings and run files (default: runs/)")
+        sp.add_argument("--record", default=None, help="recording path (default: <out>/<run-id>.mcap)")
+        sp.add_argument("--no-record", action="store_true")
+        sp.add_argument("--max-ticks", type=int, default=None)
+        sp.add_argument("--mode", choices=["lockstep", "realtime"], default=None)
+        sp.add_argument("--quiet", action="store_true", help="do not echo the processes' logs")
+        sp.add_argument("--require-goal", action="store_true", help="exit 4 when the goal is not reached")
+        sp.set_defaults(func=cmd_launch)
+
+    sp = sub.add_parser("info", help="summarise a recording")
+    sp.add_argument("file")
+    sp.add_argument("--json", action="store_true")
+    sp.set_defaults(func=cmd_info)
+
+    sp = sub.add_parser("replay", help="re-run a recording and verify it, or republish it")
+    sp.add_argument("file")
+    g = sp.add_mutually_exclusive_group(required=True)
+    g.add_argument("--verify", action="store_true", help="re-simulate with processes and compare byte for byte")
+    g.add_argument("--play", action="store_true", help="republish the recording on the bus")
+    sp.add_argument("--speed", type=float, default=1.0, help="--play: sim seconds per wall second (0: as fast as possible)")
+    sp.add_argument("--connect", action="append", default=[], help="--play: endpoints to connect to")
+    sp.add_argument("--out", default="runs", help="--verify: where the replayed recording goes")
+    sp.add_argument("--times", type=int, default=1, help="--verify: replay this many times")
+    sp.set_defaults(func=cmd_replay)
+
+    sp = sub.add_parser("control", help="change an agent's rate, pause/work it, or retune Δ in a live run")
+    sp.add_argument("--run", required=True, help="run id")
+    sp.add_argument("--connect", action="append", required=True)
+    sp.add_argument("--agent", default=None)
+    sp.add_argument("--rate", type=int, default=None)
+    sp.add_argument("--pause", action="store_true")
+    sp.add_argument("--work", action="store_true")
+    sp.add_argument("--delta-pos", type=float, default=None)
+    sp.add_argument("--delta-or", type=float, default=None)
+    sp.set_defaults(func=cmd_control)
+
+    for name in PROCESS_COMMANDS:
+        sub.add_parser(name, help=f"(internal) the {name} process; see `ardoise {name} --help`", add_help=False)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] in PROCESS_COMMANDS:
+        import importlib
+
+        return importlib.import_module(PROCESS_COMMANDS[argv[0]]).main(argv[1:])
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except ArdoiseError as exc:
+        print(f"ardoise: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,32 @@
+"""Every error ardoise raises on purpose derives from :class:`ArdoiseError`."""
+
+
+class ArdoiseError(Exception):
+    """Root of ardoise's errors."""
+
+
+class SpecError(ArdoiseError):
+    """A launch, scene or track file does not match what was expected.
+
+    The message names the file, the field and the line.
+    """
+
+
+class DecodeError(ArdoiseError):
+    """A payload on the bus could not be decoded into the key's message type."""
+
+    def __init__(self, key: str, expected: str, got: str, writer: str) -> None:
+        self.key, self.expected, self.got, self.writer = key, expected, got, writer
+        super().__init__(f"on {key} from {writer}: expected {expected}, got {got}")
+
+
+class UndeclaredWrite(ArdoiseError):
+    """An agent tried to write a key it did not declare in ``writes``."""
+
+
+class InvalidParameter(ArdoiseError):
+    """A parameter is outside its allowed range."""
+
+
+class MissingKey(ArdoiseError):
+    """A snapshot was asked for a key it does not hold."""

@@ -1,0 +1,239 @@
+"""A process's view of the blackboard: typed put/subscribe, rejections, liveliness, late join.
+
+:class:`Bus` is the only object the rest of ardoise uses to talk to zenoh. It
+encodes through the codec, tags every put with the writer's name (zenoh
+attachment), decodes what it receives against the key registry and turns bad
+payloads into counted, published :class:`~ardoise.bus.messages.Rejection`
+records instead of exceptions, so a malformed message never stops a process.
+
+:class:`Store` keeps the latest payload of every key a process writes and
+answers zenoh queries for them, so a process that joins late gets the current
+blackboard.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from collections.abc import Callable, Iterable
+from typing import Any
+
+import zenoh
+
+from ardoise.bus import codec, keys
+from ardoise.bus import messages as m
+from ardoise.bus.keys import Key, KeyFamily
+from ardoise.bus.session import BusConfig, open_session
+from ardoise.errors import DecodeError
+
+log = logging.getLogger(__name__)
+
+Handler = Callable[[Key, Any, str], None]
+
+
+def _writer_of(sample: zenoh.Sample) -> str:
+    att = sample.attachment
+    if att is None:
+        return "unknown writer (no attachment)"
+    try:
+        return att.to_bytes().decode("utf-8")
+    except UnicodeDecodeError:
+        return "unknown writer (bad attachment)"
+
+
+class Bus:
+    """An open zenoh session bound to one run and one process name."""
+
+    def __init__(self, config: BusConfig, run: str, process: str) -> None:
+        self.run = run
+        self.process = process
+        self.session = open_session(config)
+        self._attachment = process.encode()
+        self._publishers: dict[str, zenoh.Publisher] = {}
+        self._subscribers: list[Any] = []
+        self._tokens: list[Any] = []
+        self._lock = threading.Lock()
+        self.rejections = 0
+
+    # -- context manager ------------------------------------------------------------
+    def __enter__(self) -> "Bus":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        if not self.session.is_closed():
+            for s in self._subscribers:
+                try:
+                    s.undeclare()
+                except Exception:  # already gone with the session
+                    pass
+            self.session.close()
+
+    # -- writing ----------------------------------------------------------------------
+    def publisher(self, key: Key, express: bool = False) -> zenoh.Publisher:
+        pub = self._publishers.get(key.name)
+        if pub is None:
+            enc = zenoh.Encoding.APPLICATION_JSON.with_schema(codec.schema_tag(key.type))
+            pub = self.session.declare_publisher(
+                key.expr(self.run),
+                encoding=enc,
+                congestion_control=zenoh.CongestionControl.BLOCK,
+                reliability=zenoh.Reliability.RELIABLE,
+                express=express,
+            )
+            self._publishers[key.name] = pub
+        return pub
+
+    def put(self, key: Key, msg: m.Message, express: bool = False) -> bytes:
+        """Publish ``msg`` on ``key``; returns the encoded bytes."""
+        if not isinstance(msg, key.type):
+            raise TypeError(f"{key.name} carries {key.type.__name__}, got {type(msg).__name__}")
+        payload = codec.encode(msg)
+        self.publisher(key, express).put(payload, attachment=self._attachment)
+        return payload
+
+    def put_raw(self, key: Key, payload: bytes, express: bool = False) -> None:
+        self.publisher(key, express).put(payload, attachment=self._attachment)
+
+    # -- reading ------------------------------------------------------------------------
+    def subscribe(self, what: Key | KeyFamily, handler: Handler, raw: bool = False) -> None:
+        """Call ``handler(key, message, writer)`` for each valid message on ``what``.
+
+        With ``raw`` the handler gets the payload bytes undecoded. Payloads that do
+        not decode are rejected (see :meth:`reject`), never passed on.
+        """
+        expr = what.expr(self.run) if isinstance(what, Key) else what.wildcard(self.run)
+        head = f"{keys.PREFIX}/{self.run}/"
+
+        def on_sample(sample: zenoh.Sample) -> None:
+            if sample.kind != zenoh.SampleKind.PUT:
+                return
+            name = str(sample.key_expr)[len(head) :]
+            key = what if isinstance(what, Key) else what(what.owner(name) or "_")
+            payload = sample.payload.to_bytes()
+            writer = _writer_of(sample)
+            if raw:
+                handler(key, payload, writer)
+                return
+            try:
+                msg = codec.decode(key, payload, writer)
+            except DecodeError as exc:
+                self.reject(exc)
+                return
+            handler(key, msg, writer)
+
+        self._subscribers.append(self.session.declare_subscriber(expr, on_sample))
+
+    def subscribe_all(self, handler: Callable[[str, bytes, str], None]) -> None:
+        """Every sample of the run, undecoded: ``handler(relative_name, payload, writer)``."""
+        head = f"{keys.PREFIX}/{self.run}/"
+
+        def on_sample(sample: zenoh.Sample) -> None:
+            if sample.kind == zenoh.SampleKind.PUT:
+                handler(str(sample.key_expr)[len(head) :], sample.payload.to_bytes(), _writer_of(sample))
+
+        self._subscribers.append(self.session.declare_subscriber(f"{head}**", on_sample))
+
+    def reject(self, exc: DecodeError) -> None:
+        """Count, log and publish a rejected payload; the process goes on."""
+        with self._lock:
+            self.rejections += 1
+            count = self.rejections
+        log.warning("rejected %s", exc)
+        try:
+            self.put(
+                keys.REJECTED(self.process),
+                m.Rejection(tick=-1, by=self.process, key=exc.key, writer=exc.writer, expected=exc.expected, got=exc.got[:500], count=count),
+            )
+        except Exception:  # the session may be closing
+            log.debug("could not publish rejection", exc_info=True)
+
+    def query_latest(self, timeout_s: float = 2.0) -> dict[str, tuple[bytes, str]]:
+        """The latest payload of every stored key of the run (late join)."""
+        out: dict[str, tuple[bytes, str]] = {}
+        head = f"{keys.PREFIX}/{self.run}/"
+        for reply in self.session.get(f"{head}**", timeout=timeout_s):
+            if reply.ok is not None:
+                s = reply.ok
+                out[str(s.key_expr)[len(head) :]] = (s.payload.to_bytes(), _writer_of(s))
+        return out
+
+    # -- liveliness ------------------------------------------------------------------------
+    def declare_alive(self) -> None:
+        """Hold this process's liveliness token until the session closes."""
+        self._tokens.append(self.session.liveliness().declare_token(keys.liveliness(self.run, self.process)))
+
+    def alive(self, timeout_s: float = 1.0) -> set[str]:
+        """Names of the processes of the run whose token is up."""
+        names = set()
+        prefix = keys.liveliness(self.run, "")
+        for reply in self.session.liveliness().get(keys.liveliness_all(self.run), timeout=timeout_s):
+            if reply.ok is not None:
+                names.add(str(reply.ok.key_expr)[len(prefix) :])
+        return names
+
+    def watch_alive(self, on_change: Callable[[str, bool], None]) -> None:
+        """Call ``on_change(process, up)`` when a token of the run appears or goes."""
+        prefix = keys.liveliness(self.run, "")
+
+        def on_sample(sample: zenoh.Sample) -> None:
+            on_change(str(sample.key_expr)[len(prefix) :], sample.kind == zenoh.SampleKind.PUT)
+
+        self._subscribers.append(
+            self.session.liveliness().declare_subscriber(keys.liveliness_all(self.run), on_sample, history=True)
+        )
+
+    def wait_alive(self, names: Iterable[str], deadline_s: float) -> set[str]:
+        """Wait until every process in ``names`` is alive; returns those still missing."""
+        wanted = set(names)
+        up: set[str] = set()
+        cond = threading.Condition()
+
+        def on_change(name: str, is_up: bool) -> None:
+            with cond:
+                (up.add if is_up else up.discard)(name)
+                cond.notify_all()
+
+        self.watch_alive(on_change)
+        end = time.monotonic() + deadline_s
+        with cond:
+            while not wanted <= up:
+                left = end - time.monotonic()
+                if left <= 0:
+                    break
+                cond.wait(left)
+            return wanted - up
+
+
+class Store:
+    """Latest payload of every key this process writes, served to late joiners."""
+
+    def __init__(self, bus: Bus) -> None:
+        self._bus = bus
+        self._latest: dict[str, bytes] = {}
+        self._lock = threading.Lock()
+        head = f"{keys.PREFIX}/{bus.run}/"
+        self._queryable = bus.session.declare_queryable(f"{head}**", self._on_query)
+        self._head = head
+
+    def put(self, key: Key, msg: m.Message, express: bool = False) -> bytes:
+        payload = self._bus.put(key, msg, express)
+        with self._lock:
+            self._latest[key.name] = payload
+        return payload
+
+    def remember(self, key: Key, payload: bytes) -> None:
+        with self._lock:
+            self._latest[key.name] = payload
+
+    def _on_query(self, query: zenoh.Query) -> None:
+        selector = zenoh.KeyExpr(str(query.key_expr))
+        with self._lock:
+            items = list(self._latest.items())
+        for name, payload in items:
+            kexpr = zenoh.KeyExpr(self._head + name)
+            if selector.intersects(kexpr):
+                query.reply(kexpr, payload, attachment=self._bus.process.encode())

@@ -1,0 +1,76 @@
+"""The one codec of the bus: msgspec JSON, checked against each key's schema.
+
+JSON keeps every recorded channel readable by standard MCAP tools (each
+channel's schema is the JSON Schema msgspec derives from the message type).
+msgspec's float formatting is the shortest round-trip repr, so encoding the
+same value always gives the same bytes, which replay relies on.
+"""
+
+from __future__ import annotations
+
+import json
+from functools import lru_cache
+from typing import TypeVar
+
+import msgspec
+
+from ardoise.bus import messages as m
+from ardoise.bus.keys import Key
+from ardoise.errors import DecodeError
+
+M = TypeVar("M", bound=m.Message)
+
+ENCODING = "application/json"
+_encoder = msgspec.json.Encoder()
+
+
+class _Header(msgspec.Struct):
+    schema: str = ""
+    tick: int | None = None
+
+
+def schema_tag(type_: type[m.Message]) -> str:
+    """``"Poses/1"`` for :class:`~ardoise.bus.messages.Poses`."""
+    return type_.__struct_config__.tag  # type: ignore[return-value]
+
+
+@lru_cache(maxsize=None)
+def _decoder(type_: type) -> msgspec.json.Decoder:
+    return msgspec.json.Decoder(type_)
+
+
+@lru_cache(maxsize=None)
+def json_schema(type_: type[m.Message]) -> bytes:
+    """The JSON Schema of a message type, as stored by the recorder."""
+    return json.dumps(msgspec.json.schema(type_), sort_keys=True).encode()
+
+
+def encode(msg: m.Message) -> bytes:
+    return _encoder.encode(msg)
+
+
+def _describe(payload: bytes) -> str:
+    text = payload[:80].decode("utf-8", "replace")
+    return f"{len(payload)} bytes {text!r}" + ("…" if len(payload) > 80 else "")
+
+
+def decode(key: Key[M], payload: bytes, writer: str = "unknown writer") -> M:
+    """Decode ``payload`` as ``key``'s type, or raise :class:`DecodeError`
+    naming what was expected, what arrived and from whom."""
+    try:
+        return _decoder(key.type).decode(payload)
+    except msgspec.DecodeError as exc:
+        expected = schema_tag(key.type)
+        try:
+            header = msgspec.json.decode(payload, type=_Header)
+        except msgspec.DecodeError:
+            raise DecodeError(key.name, f"a JSON {expected} message", f"{_describe(payload)} ({exc})", writer) from None
+        if header.schema != expected:
+            name, _, version = expected.partition("/")
+            got_name, _, got_version = header.schema.partition("/")
+            if got_name == name:
+                got = f"schema version {got_version!r} (this build supports {name} version {version} only)"
+            else:
+                got = f"schema {header.schema!r}" if header.schema else "a message without a schema tag"
+            raise DecodeError(key.name, expected, got, writer) from None
+        raise DecodeError(key.name, expected, f"an invalid {expected}: {exc}", writer) from None

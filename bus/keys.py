@@ -1,0 +1,131 @@
+"""The one registry of blackboard keys.
+
+A :class:`Key` names a relative path (``world/poses``) and the message type
+written there. The zenoh key expression (``ardoise/<run>/world/poses``), the
+MCAP topic (``world/poses``) and the Rerun entity path all derive from it; no
+other module spells a key as a string.
+
+``blackboard`` keys make up the shared state an agent's snapshot is built
+from; ``deterministic`` keys are the ones ``replay --verify`` compares byte for
+byte. Keys in ``diag/`` carry wall-clock observations and are recorded only.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Generic, TypeVar
+
+from ardoise.bus import messages as m
+
+M = TypeVar("M")
+
+PREFIX = "ardoise"
+
+
+@dataclass(frozen=True)
+class Key(Generic[M]):
+    name: str
+    type: type[M]
+    blackboard: bool = False
+    deterministic: bool = True
+
+    def expr(self, run: str) -> str:
+        """The zenoh key expression of this key in run ``run``."""
+        return f"{PREFIX}/{run}/{self.name}"
+
+    @property
+    def topic(self) -> str:
+        """The MCAP topic (and Rerun entity path) of this key."""
+        return self.name
+
+    def __str__(self) -> str:
+        return self.name
+
+
+@dataclass(frozen=True)
+class KeyFamily(Generic[M]):
+    """Keys with one path segment per owner, e.g. ``agent/<name>/contribution``."""
+
+    pattern: str  # with one "{}" for the owner
+    type: type[M]
+    blackboard: bool = False
+    deterministic: bool = True
+
+    def __call__(self, owner: str) -> Key[M]:
+        if not owner or "/" in owner or "*" in owner or "$" in owner or "@" in owner:
+            raise ValueError(f"owner must be a single key segment, got {owner!r}")
+        return Key(self.pattern.format(owner), self.type, self.blackboard, self.deterministic)
+
+    def owner(self, name: str) -> str | None:
+        """The owner if ``name`` belongs to this family, else None."""
+        head, _, tail = self.pattern.partition("{}")
+        if name.startswith(head) and name.endswith(tail) and len(name) > len(head) + len(tail):
+            owner = name[len(head) : len(name) - len(tail)]
+            return owner if "/" not in owner else None
+        return None
+
+    def wildcard(self, run: str) -> str:
+        return f"{PREFIX}/{run}/" + self.pattern.format("*")
+
+
+# --- the shared state (blackboard) ---
+SCENE = Key("world/scene", m.Scene, blackboard=True)
+POSES = Key("world/poses", m.Poses, blackboard=True)
+COLLISION = Key("world/collision", m.Collision, blackboard=True)
+CONTROL = Key("control/state", m.ControlState, blackboard=True)
+INPUT = KeyFamily("input/{}", m.Input, blackboard=True)
+
+# --- what agents write: motions of bodies, inside their contributions ---
+LEADER_MOTION = Key("motion/leader", m.Motion)
+MOTION = KeyFamily("motion/{}", m.Motion)
+
+# --- the tick protocol ---
+TICK = Key("tick", m.Tick)
+CONTRIBUTION = KeyFamily("agent/{}/contribution", m.Contribution)
+OUTCOME = Key("run/outcome", m.Outcome)
+
+# --- external inputs and bookkeeping (recorded, not re-produced by replay) ---
+CONTROL_REQUEST = Key("control/request", m.ControlRequest, deterministic=False)
+DEVICE = KeyFamily("device/{}/sample", m.DeviceSample, deterministic=False)
+AGENT_INFO = KeyFamily("agent/{}/info", m.AgentInfo, deterministic=False)
+RECORDER_ACK = Key("recorder/ack", m.RecorderAck, deterministic=False)
+
+# --- diagnostics (wall-clock observations) ---
+REJECTED = KeyFamily("diag/rejected/{}", m.Rejection, deterministic=False)
+STALL = Key("diag/stall", m.Stall, deterministic=False)
+LATE = Key("diag/late", m.Late, deterministic=False)
+DROPS = Key("diag/drops", m.Drops, deterministic=False)
+LATENCY = KeyFamily("diag/latency/{}", m.Latency, deterministic=False)
+LOG = KeyFamily("diag/log/{}", m.LogLine, deterministic=False)
+
+KEYS: tuple[Key, ...] = (LEADER_MOTION, SCENE, POSES, COLLISION, CONTROL, TICK, OUTCOME, CONTROL_REQUEST, RECORDER_ACK, STALL, LATE, DROPS)
+FAMILIES: tuple[KeyFamily, ...] = (MOTION, INPUT, CONTRIBUTION, DEVICE, AGENT_INFO, REJECTED, LATENCY, LOG)
+
+
+def lookup(name: str) -> Key:
+    """The registered key for a relative name; raises KeyError naming the known keys."""
+    for key in KEYS:
+        if key.name == name:
+            return key
+    for fam in FAMILIES:
+        owner = fam.owner(name)
+        if owner is not None:
+            return fam(owner)
+    known = ", ".join([k.name for k in KEYS] + [f.pattern.format("<name>") for f in FAMILIES])
+    raise KeyError(f"unknown key {name!r}; known keys: {known}")
+
+
+def relative(expr: str, run: str) -> str:
+    """``ardoise/<run>/world/poses`` -> ``world/poses``."""
+    head = f"{PREFIX}/{run}/"
+    if not expr.startswith(head):
+        raise KeyError(f"key expression {expr!r} is not under {head}")
+    return expr[len(head) :]
+
+
+def liveliness(run: str, process: str) -> str:
+    return f"{PREFIX}/{run}/alive/{process}"
+
+
+def liveliness_all(run: str) -> str:
+    return f"{PREFIX}/{run}/alive/*"

@@ -1,0 +1,180 @@
+"""Launch files: a whole run declared as data.
+
+```yaml
+run: trap                  # run name; a unique run id is derived from it
+mode: lockstep             # lockstep | realtime
+tick_hz: 100               # sim ticks per second (wall rate too, in realtime)
+max_ticks: 3000
+delta_pos: 0.01            # Δ_pos [m]
+delta_or: 0.02             # Δ_or [rad]
+scene: scene.yaml          # relative to this file
+agents:
+  - {name: repulsion, kind: repulsion, rate: 1}
+  - {name: attraction, kind: attraction, rate: 3, params: {gain: 1.0}}
+  - {name: mine, kind: "my_agents:Mine", restart: on-failure}
+devices:
+  - {name: spacemouse, kind: track, file: operator.csv}
+record: {enabled: true, path: "runs/{run}.mcap"}
+```
+
+The order of ``agents`` is the fixed order contributions are applied in.
+Validation errors name the file, the field and the line.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import os
+import secrets
+from pathlib import Path
+from typing import Any, Literal
+
+import msgspec
+
+from ardoise.bus import specfile
+from ardoise.bus.session import BusConfig
+from ardoise.errors import SpecError
+
+Restart = Literal["never", "on-failure", "always"]
+Param = int | float | str | bool | list[int | float | str | bool] | None
+
+
+class AgentEntry(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    name: str
+    kind: str  # built-in name or module:Class
+    rate: int = 1  # λ_i: period of activity in ticks
+    paused: bool = False
+    params: dict[str, Param] = {}
+    restart: Restart = "never"
+    max_restarts: int = 3
+    host: str | None = None
+
+
+class DeviceEntry(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    name: str
+    kind: Literal["track"] = "track"
+    file: str = ""
+    lockstep: bool | None = None  # one sample per tick; default: the run's mode
+    restart: Restart = "never"
+    max_restarts: int = 3
+    host: str | None = None
+
+
+class RecordEntry(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    enabled: bool = True
+    path: str = "runs/{run}.mcap"
+
+
+class LaunchSpec(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    scene: str
+    run: str = "run"
+    mode: Literal["lockstep", "realtime"] = "lockstep"
+    tick_hz: float = 100.0
+    max_ticks: int = 1000
+    deadline_s: float = 2.0
+    stall_timeout_s: float = 30.0
+    delta_pos: float = 0.01
+    delta_or: float = 0.02
+    seed: int = 0
+    stop_on_goal: bool = True
+    agents: list[AgentEntry] = []
+    devices: list[DeviceEntry] = []
+    record: RecordEntry = RecordEntry()
+    bus: BusConfig | None = None
+
+
+class Launch(msgspec.Struct, frozen=True):
+    """A validated launch file with its paths made absolute and a unique run id."""
+
+    spec: LaunchSpec
+    run_id: str
+    source: str  # the launch file's path
+    text: str  # the launch file as written
+    base_dir: str  # its folder (added to children's PYTHONPATH for user agents)
+
+
+_NAME_OK = set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-")
+
+
+def _check(spec: LaunchSpec, source: str, lines: dict) -> None:
+    def err(path: tuple, reason: str) -> SpecError:
+        return specfile.spec_error(source, lines, path, reason)
+
+    if spec.tick_hz <= 0:
+        raise err(("tick_hz",), f"must be > 0, got {spec.tick_hz}")
+    if spec.max_ticks < 1:
+        raise err(("max_ticks",), f"must be >= 1, got {spec.max_ticks}")
+    for field in ("delta_pos", "delta_or", "deadline_s"):
+        if getattr(spec, field) <= 0:
+            raise err((field,), f"must be > 0, got {getattr(spec, field)}")
+    if not set(spec.run) <= _NAME_OK or not spec.run:
+        raise err(("run",), f"must be letters, digits, '-' or '_', got {spec.run!r}")
+    seen: dict[str, int] = {}
+    for i, a in enumerate(spec.agents):
+        if not set(a.name) <= _NAME_OK or not a.name:
+            raise err(("agents", i, "name"), f"must be letters, digits, '-' or '_', got {a.name!r}")
+        if a.name in seen:
+            raise err(("agents", i, "name"), f"duplicate agent name {a.name!r} (first at agents[{seen[a.name]}])")
+        seen[a.name] = i
+        if a.rate < 1:
+            raise err(("agents", i, "rate"), f"must be an integer >= 1 (a period in ticks), got {a.rate}")
+        if ":" not in a.kind:
+            from ardoise.agents.registry import BUILTIN
+
+            if a.kind not in BUILTIN:
+                raise err(("agents", i, "kind"), f"unknown agent kind {a.kind!r}: expected one of {', '.join(sorted(BUILTIN))} or module:Class")
+    for i, d in enumerate(spec.devices):
+        if not set(d.name) <= _NAME_OK or not d.name:
+            raise err(("devices", i, "name"), f"must be letters, digits, '-' or '_', got {d.name!r}")
+        if d.kind == "track" and not d.file:
+            raise err(("devices", i, "file"), "a track device needs a file (CSV: time_s,tx,ty,tz,rx,ry,rz[,buttons])")
+
+
+def _absolute(path: str, base: Path) -> str:
+    p = Path(path).expanduser()
+    return str(p if p.is_absolute() else (base / p).resolve())
+
+
+def new_run_id(name: str) -> str:
+    stamp = _dt.datetime.now(_dt.timezone.utc).strftime("%Y%m%d-%H%M%S")
+    return f"{name}-{stamp}-{secrets.token_hex(2)}"
+
+
+def load(path: str | os.PathLike, run_id: str | None = None) -> Launch:
+    """Load and validate a launch file; raises :class:`SpecError` naming field and line."""
+    spec, lines, text = specfile.load(path, LaunchSpec)
+    source = str(path)
+    _check(spec, source, lines)
+    base = Path(path).resolve().parent
+    scene = _absolute(spec.scene, base)
+    if not Path(scene).exists():
+        raise specfile.spec_error(source, lines, ("scene",), f"no such scene file {scene}")
+    devices = []
+    for i, d in enumerate(spec.devices):
+        f = _absolute(d.file, base) if d.file else ""
+        if f and not Path(f).exists():
+            raise specfile.spec_error(source, lines, ("devices", i, "file"), f"no such file {f}")
+        devices.append(msgspec.structs.replace(d, file=f))
+    spec = msgspec.structs.replace(spec, scene=scene, devices=devices)
+    return Launch(spec=spec, run_id=run_id or new_run_id(spec.run), source=str(Path(path).resolve()), text=text, base_dir=str(base))
+
+
+def recording_path(launch: Launch, cwd: Path | None = None) -> Path:
+    p = Path(launch.spec.record.path.format(run=launch.run_id))
+    return p if p.is_absolute() else (cwd or Path.cwd()) / p
+
+
+def to_json(launch: Launch) -> bytes:
+    return msgspec.json.encode(launch)
+
+
+def from_json(data: bytes | str) -> Launch:
+    return msgspec.json.decode(data, type=Launch)
+
+
+def device_lockstep(spec: LaunchSpec, d: DeviceEntry) -> bool:
+    return d.lockstep if d.lockstep is not None else spec.mode == "lockstep"
+
+
+def agent_params(entry: AgentEntry) -> dict[str, Any]:
+    return dict(entry.params)

@@ -1,0 +1,283 @@
+"""Typed, versioned messages of the blackboard.
+
+Every message is a frozen msgspec struct tagged with ``schema`` =
+``"<Name>/<version>"``; the codec (``codec.py``) refuses a payload whose tag
+is not the one its key declares and names the versions it supports.
+
+Conventions: lengths in metres, angles in radians, quaternions ``(x, y, z, w)``
+(as pinocchio and rerun), time as an integer tick or sim nanoseconds. Wall-clock
+time appears only in diagnostics (``diag/*``), never in anything replay compares.
+"""
+
+from __future__ import annotations
+
+import math
+import msgspec
+
+Vec3 = tuple[float, float, float]
+Quat = tuple[float, float, float, float]
+
+
+def _finite(name: str, values: tuple[float, ...]) -> None:
+    for v in values:
+        if not math.isfinite(v):
+            raise ValueError(f"{name} must be finite, got {values}")
+
+
+class Message(msgspec.Struct, frozen=True, kw_only=True, tag_field="schema", forbid_unknown_fields=True):
+    """Base of every bus message. ``tick`` is the sim tick the value belongs to."""
+
+    tick: int
+
+
+# --- world -----------------------------------------------------------------
+
+
+class Pose(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    position: Vec3  # [m]
+    orientation: Quat = (0.0, 0.0, 0.0, 1.0)  # unit quaternion (x, y, z, w)
+
+    def __post_init__(self) -> None:
+        _finite("position", self.position)
+        _finite("orientation", self.orientation)
+        n = math.sqrt(sum(c * c for c in self.orientation))
+        if abs(n - 1.0) > 1e-6:
+            raise ValueError(f"orientation must be a unit quaternion (x, y, z, w), got norm {n:.6g}")
+
+
+class Box(msgspec.Struct, frozen=True, tag="box", forbid_unknown_fields=True):
+    size: Vec3  # full extents along local x, y, z [m]
+
+
+class Cylinder(msgspec.Struct, frozen=True, tag="cylinder", forbid_unknown_fields=True):
+    radius: float  # [m]
+    length: float  # along local z [m]
+
+
+class Sphere(msgspec.Struct, frozen=True, tag="sphere", forbid_unknown_fields=True):
+    radius: float  # [m]
+
+
+class Mesh(msgspec.Struct, frozen=True, tag="mesh", forbid_unknown_fields=True):
+    """A triangle mesh, carried inline so that every process on every host sees it."""
+
+    vertices: list[Vec3]  # [m]
+    triangles: list[tuple[int, int, int]]
+    source: str = ""  # the file it came from, for people
+
+
+Shape = Box | Cylinder | Sphere | Mesh
+
+
+class Body(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    name: str
+    shape: Shape
+    pose: Pose
+    static: bool = True
+
+
+class Target(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    pose: Pose
+    tolerance_m: float = 0.02  # position tolerance to call the goal reached [m]
+    tolerance_rad: float = 0.1  # orientation tolerance [rad]; math.inf ignores orientation
+
+
+class Scene(Message, frozen=True, tag="Scene/1"):
+    """The static description of the world: bodies, the leading body, the target."""
+
+    name: str
+    leader: str
+    bodies: list[Body]
+    target: Target
+
+
+class Poses(Message, frozen=True, tag="Poses/1"):
+    """Pose of every movable body at ``tick``."""
+
+    poses: dict[str, Pose]
+
+
+class Collision(Message, frozen=True, tag="Collision/1"):
+    """Collision status of the leading body against the rest of the scene at ``tick``."""
+
+    in_collision: bool
+    penetration_m: float  # largest penetration depth over contacts, 0 when free [m]
+    clearance_m: float  # smallest distance to the scene, 0 when in collision [m]
+    contacts: list[str]  # names of the bodies touched
+
+
+# --- contributions -----------------------------------------------------------
+
+
+class Motion(msgspec.Struct, frozen=True, tag="motion", forbid_unknown_fields=True):
+    """A normalised 6-DOF displacement request on a body (the key it is written to
+    names the body: ``motion/leader`` or ``motion/<body>``).
+
+    ``translation`` and ``rotation`` are in units of Δ_pos and Δ_or: the master
+    clips each to norm 1, then scales by Δ_pos [m] and Δ_or [rad]. ``rotation``
+    is a rotation vector in the world frame.
+    """
+
+    translation: Vec3 = (0.0, 0.0, 0.0)
+    rotation: Vec3 = (0.0, 0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        _finite("translation", self.translation)
+        _finite("rotation", self.rotation)
+
+
+Delta = Motion  # later: a union with joint-space deltas
+
+
+class Contribution(Message, frozen=True, tag="Contribution/1"):
+    """What agent ``agent`` asks for at ``tick``, by written key (sorted).
+
+    ``error`` is set, and ``deltas`` empty, when its step failed or was rejected:
+    the barrier still closes and the run goes on.
+    """
+
+    agent: str
+    deltas: dict[str, Delta] = {}
+    error: str = ""
+
+
+# --- device input --------------------------------------------------------------
+
+
+class DeviceSample(Message, frozen=True, tag="DeviceSample/1"):
+    """One sample of a 6-DOF device. ``tick`` is the tick the device meant it for
+    (lockstep) or the last tick it had seen (realtime)."""
+
+    device: str
+    seq: int  # device-side sequence number, strictly increasing
+    device_time_ns: int  # device timestamp
+    translation: Vec3  # normalised axes in [-1, 1]
+    rotation: Vec3
+    buttons: int = 0  # bit mask
+
+    def __post_init__(self) -> None:
+        _finite("translation", self.translation)
+        _finite("rotation", self.rotation)
+
+
+class Input(Message, frozen=True, tag="Input/1"):
+    """A device sample latched by the master at tick boundary ``tick``."""
+
+    sample: DeviceSample
+
+
+# --- tick protocol ------------------------------------------------------------
+
+
+class Applied(msgspec.Struct, frozen=True, array_like=True):
+    agent: str
+    tick: int  # the tick the contribution was computed for
+
+
+class Tick(Message, frozen=True, tag="Tick/1"):
+    """Tick ``tick`` has started: the state as of ``tick`` is on the blackboard.
+
+    ``versions`` gives, for every blackboard key, the tick of its value as of
+    this tick; an agent's snapshot holds exactly those versions. ``applied`` is
+    the ledger of the step that produced this state, in the order applied.
+    """
+
+    sim_time_ns: int
+    due: list[str]
+    versions: dict[str, int]
+    applied: list[Applied] = []
+    late: list[str] = []
+    stop: bool = False
+
+
+class AgentControl(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    rate: int = 1  # λ_i: the agent acts on ticks t with t % rate == 0
+    paused: bool = False
+
+
+class ControlState(Message, frozen=True, tag="ControlState/1"):
+    """Live control as of ``tick``: rates, pause/work, Δ_pos, Δ_or."""
+
+    delta_pos: float  # [m]
+    delta_or: float  # [rad]
+    agents: dict[str, AgentControl]
+
+
+class ControlRequest(Message, frozen=True, tag="ControlRequest/1"):
+    """Ask the master to change live control at the next tick boundary.
+
+    Fields left ``None`` are unchanged. ``tick`` is the last tick the sender saw.
+    """
+
+    sender: str
+    agent: str | None = None
+    rate: int | None = None
+    paused: bool | None = None
+    delta_pos: float | None = None
+    delta_or: float | None = None
+
+
+class Outcome(Message, frozen=True, tag="Outcome/1"):
+    reached: bool
+    ticks: int
+    path_length_m: float
+    min_clearance_m: float
+    max_penetration_m: float
+    final_distance_m: float
+
+
+# --- process bookkeeping --------------------------------------------------------
+
+
+class AgentInfo(Message, frozen=True, tag="AgentInfo/1"):
+    agent: str
+    kind: str  # module:Class
+    reads: list[str]
+    writes: list[str]
+
+
+class RecorderAck(Message, frozen=True, tag="RecorderAck/1"):
+    """The recorder has everything up to and including ``tick``."""
+
+
+# --- diagnostics (recorded, never compared by replay) ------------------------------
+
+
+class Rejection(Message, frozen=True, tag="Rejection/1"):
+    by: str  # the process that rejected it
+    key: str
+    writer: str
+    expected: str
+    got: str
+    count: int  # rejections so far in that process
+
+
+class Stall(Message, frozen=True, tag="Stall/1"):
+    """The lockstep barrier of ``tick`` passed its deadline."""
+
+    waiting_for: list[str]
+    waited_s: float
+    lost: list[str] = []  # of those, the ones whose liveliness token is gone
+
+
+class Late(Message, frozen=True, tag="Late/1"):
+    """Realtime: contributions not in by the end of ``tick``; applied when they arrive."""
+
+    agents: list[str]
+
+
+class Drops(Message, frozen=True, tag="Drops/1"):
+    by_key: dict[str, int]
+
+
+class Latency(Message, frozen=True, tag="Latency/1"):
+    device: str
+    seq: int
+    latency_ns: int  # device event received to latched at a tick [wall ns]
+
+
+class LogLine(Message, frozen=True, tag="LogLine/1"):
+    process: str
+    level: str
+    text: str
+

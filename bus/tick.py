@@ -1,0 +1,145 @@
+"""The tick protocol of the paper's master agent (section 2.4), without the bus.
+
+* Agent i is *due* at tick t when it works (not paused) and ``t % λ_i == 0``:
+  λ_i is the period of its activity, in ticks (the paper's rate 1, 3, 9).
+* Contributions are applied in a fixed order (the order of the launch file),
+  never in arrival order: floating-point sums then come out the same every run.
+* Each request is normalised: its translation is clipped to norm 1 and scaled
+  by Δ_pos [m], its rotation clipped to norm 1 and scaled by Δ_or [rad].
+* :class:`Barrier` is what the master waits on: the set of contributions it
+  still needs for the current tick, with a deadline.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ardoise.bus import messages as m
+
+
+def due_agents(tick: int, order: Sequence[str], control: m.ControlState) -> list[str]:
+    """The agents that act at ``tick``, in the fixed application order."""
+    due = []
+    for name in order:
+        c = control.agents.get(name)
+        if c is None or c.paused:
+            continue
+        if tick % c.rate == 0:
+            due.append(name)
+    return due
+
+
+def clip_norm(v: Sequence[float], limit: float = 1.0) -> np.ndarray:
+    """``v`` scaled down, if needed, to norm ``limit``."""
+    a = np.asarray(v, dtype=np.float64)
+    n = math.sqrt(float(a @ a))
+    return a * (limit / n) if n > limit else a
+
+
+@dataclass(frozen=True)
+class Displacement:
+    """Absolute displacement of one body: translation [m], rotation vector [rad]."""
+
+    translation: np.ndarray
+    rotation: np.ndarray
+
+
+def combine(contributions: Iterable[m.Contribution], control: m.ControlState) -> dict[str, Displacement]:
+    """Sum the normalised requests of ``contributions``, in the order given, per written key."""
+    acc: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    for c in contributions:
+        for key, delta in c.deltas.items():
+            t = clip_norm(delta.translation) * control.delta_pos
+            r = clip_norm(delta.rotation) * control.delta_or
+            if key in acc:
+                at, ar = acc[key]
+                acc[key] = (at + t, ar + r)
+            else:
+                acc[key] = (t, r)
+    return {k: Displacement(t, r) for k, (t, r) in acc.items()}
+
+
+def apply_request(control: m.ControlState, req: m.ControlRequest, tick: int) -> tuple[m.ControlState, str]:
+    """The control state after ``req``; returns the state and '' or the reason it was refused."""
+    agents = dict(control.agents)
+    if req.agent is not None:
+        if req.agent not in agents:
+            return control, f"unknown agent {req.agent!r}; agents: {', '.join(agents)}"
+        a = agents[req.agent]
+        rate = a.rate if req.rate is None else req.rate
+        if rate < 1:
+            return control, f"rate must be an integer >= 1 (a period in ticks), got {rate}"
+        agents[req.agent] = m.AgentControl(rate=rate, paused=a.paused if req.paused is None else req.paused)
+    elif req.rate is not None or req.paused is not None:
+        return control, "rate and paused need an agent"
+    dp = control.delta_pos if req.delta_pos is None else req.delta_pos
+    do = control.delta_or if req.delta_or is None else req.delta_or
+    if not (math.isfinite(dp) and dp > 0 and math.isfinite(do) and do > 0):
+        return control, f"delta_pos and delta_or must be finite and > 0, got {dp}, {do}"
+    return m.ControlState(tick=tick, delta_pos=dp, delta_or=do, agents=agents), ""
+
+
+class Barrier:
+    """What the master still waits for at the current tick.
+
+    Items are strings (``agent name`` or ``device:<name>``); :meth:`arrive` may be
+    called from any thread. :meth:`wait` returns True when everything is in.
+    """
+
+    def __init__(self, clock: Callable[[], float] = time.monotonic) -> None:
+        self._cond = threading.Condition()
+        self._waiting: set[str] = set()
+        self._clock = clock
+        self.extra: Callable[[], bool] = lambda: True  # another condition (recorder back-pressure)
+
+    def arm(self, items: Iterable[str]) -> None:
+        with self._cond:
+            self._waiting = set(items)
+
+    def arrive(self, item: str) -> None:
+        with self._cond:
+            if item in self._waiting:
+                self._waiting.discard(item)
+                if not self._waiting:
+                    self._cond.notify_all()
+
+    def poke(self) -> None:
+        with self._cond:
+            self._cond.notify_all()
+
+    @property
+    def waiting(self) -> list[str]:
+        with self._cond:
+            return sorted(self._waiting)
+
+    def wait(self, timeout_s: float) -> bool:
+        end = self._clock() + timeout_s
+        with self._cond:
+            while self._waiting or not self.extra():
+                left = end - self._clock()
+                if left <= 0:
+                    return False
+                self._cond.wait(left)
+            return True
+
+
+@dataclass
+class ReplaySchedule:
+    """What a recorded run decided, fed back to the master by ``replay``.
+
+    ``applied[t]`` lists the contributions applied in the step from t to t+1, in
+    order; ``inputs[t]`` and ``control[t]`` are the raw payloads the master
+    latched at tick t; ``last_tick`` is the recorded stop tick.
+    """
+
+    scene: bytes
+    last_tick: int
+    applied: dict[int, list[m.Applied]] = field(default_factory=dict)
+    inputs: dict[int, list[tuple[str, bytes]]] = field(default_factory=dict)
+    control: dict[int, bytes] = field(default_factory=dict)

@@ -1,0 +1,69 @@
+"""``ardoise info``: what a recording holds."""
+
+from __future__ import annotations
+
+import json
+from collections import Counter
+from dataclasses import dataclass
+
+from ardoise.bus import codec, keys
+from ardoise.recordings.mcapfile import Recording
+
+
+@dataclass(frozen=True)
+class Info:
+    run_id: str
+    mode: str
+    channels: dict[str, int]
+    first_tick: int
+    last_tick: int
+    duration_s: float
+    drops: dict[str, int]
+    rejected: int
+    stalls: int
+    outcome: dict | None
+    complete: bool
+
+    def lines(self) -> list[str]:
+        out = [
+            f"run        {self.run_id} ({self.mode})",
+            f"ticks      {self.first_tick}..{self.last_tick}  sim duration {self.duration_s:.3f} s",
+            f"complete   {'yes' if self.complete else 'no (cut short; read up to the cut)'}",
+            f"drops      {sum(self.drops.values())}" + (f" {self.drops}" if self.drops else ""),
+            f"errors     {self.rejected} rejected messages, {self.stalls} barrier stalls",
+        ]
+        if self.outcome:
+            o = self.outcome
+            out.append(
+                f"outcome    reached={o['reached']} ticks={o['ticks']} min_clearance={o['min_clearance_m']:.4f} m "
+                f"max_penetration={o['max_penetration_m']:.4f} m"
+            )
+        out.append("channels")
+        width = max((len(c) for c in self.channels), default=0)
+        for topic, n in sorted(self.channels.items()):
+            out.append(f"  {topic:<{width}}  {n}")
+        return out
+
+
+def info(rec: Recording) -> Info:
+    counts = Counter(r.topic for r in rec.records)
+    ticks = [codec.decode(keys.TICK, r.payload, "recording").tick for r in rec.records if r.topic == keys.TICK.name]
+    dt_ns = int(rec.run.get("dt_ns", "0") or 0)
+    drops = json.loads(rec.summary.get("drops", "{}"))
+    outcome = None
+    for r in rec.records:
+        if r.topic == keys.OUTCOME.name:
+            outcome = json.loads(r.payload)
+    return Info(
+        run_id=rec.run.get("run_id", "?"),
+        mode=rec.run.get("mode", "?"),
+        channels=dict(counts),
+        first_tick=min(ticks, default=0),
+        last_tick=max(ticks, default=0),
+        duration_s=max(ticks, default=0) * dt_ns / 1e9,
+        drops=drops,
+        rejected=sum(n for t, n in counts.items() if keys.REJECTED.owner(t) is not None),
+        stalls=counts.get(keys.STALL.name, 0),
+        outcome=outcome,
+        complete=rec.complete and rec.summary.get("complete") == "true",
+    )

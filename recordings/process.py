@@ -1,0 +1,75 @@
+"""``ardoise record``: the recorder process."""
+
+from __future__ import annotations
+
+import json
+import logging
+import sys
+from importlib import metadata
+from pathlib import Path
+
+from ardoise.bus import launch as launchfile
+from ardoise.bus import process
+from ardoise.bus.blackboard import Bus
+from ardoise.bus.session import BusConfig
+from ardoise.recordings.mcapfile import McapSink
+from ardoise.recordings.recorder import Recorder
+
+log = logging.getLogger("ardoise.recorder")
+
+PACKAGES = ("ardoise", "eclipse-zenoh", "msgspec", "mcap", "numpy", "python-fcl")
+
+
+def versions() -> dict[str, str]:
+    out = {}
+    for name in PACKAGES:
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = "not installed"
+    return out
+
+
+def run_metadata(launch: launchfile.Launch, replay_of: str = "") -> dict[str, str]:
+    s = launch.spec
+    return {
+        "run_id": launch.run_id,
+        "mode": s.mode,
+        "tick_hz": repr(s.tick_hz),
+        "dt_ns": str(round(1e9 / s.tick_hz)),
+        "seed": str(s.seed),
+        "launch_file": launch.source,
+        "launch_text": launch.text,
+        "launch_json": launchfile.to_json(launch).decode(),
+        "versions": json.dumps(versions(), sort_keys=True),
+        "python": sys.version.split()[0],
+        "replay_of": replay_of,
+    }
+
+
+def run(bus_config: BusConfig, launch: launchfile.Launch, out: Path, replay_of: str = "") -> int:
+    dt_ns = round(1e9 / launch.spec.tick_hz)
+    sink = McapSink(out, run_metadata(launch, replay_of))
+    lockstep = launch.spec.mode == "lockstep" or bool(replay_of)
+    with Bus(bus_config, launch.run_id, "recorder") as bus:
+        rec = Recorder(bus, sink, dt_ns, lockstep=lockstep)
+        process.on_signals(rec.done.set)
+        rec.start()
+        rec.done.wait()
+        summary = rec.close()
+    log.info("recorded %s: %s messages, %s dropped, %s rejected", out, sum(json.loads(summary["counts"]).values()), summary["dropped_total"], summary["rejected"])
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = process.parser("ardoise record", "record every message of a run into MCAP")
+    p.add_argument("--out", required=True)
+    p.add_argument("--replay-of", default="")
+    args = p.parse_args(argv)
+    process.setup_logging(args.log_level)
+    launch = process.read_launch(args.launch_json)
+    return run(process.bus_from_args(args), launch, Path(args.out), args.replay_of)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,73 @@
+"""Compare two recordings of the same run, message by message, byte for byte.
+
+Only deterministic channels are compared (``world/*``, ``control/state``,
+``input/*``, ``tick``, ``agent/*/contribution``, ``run/outcome``); diagnostics
+carry wall-clock observations and are not. Messages are matched by (tick,
+key): the first difference, in tick order, is reported with its writer.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from dataclasses import dataclass
+
+from ardoise.bus import codec, keys
+from ardoise.recordings.mcapfile import Recording
+
+
+@dataclass(frozen=True)
+class Mismatch:
+    tick: int
+    key: str
+    writer: str
+    expected: bytes | None
+    got: bytes | None
+
+    def __str__(self) -> str:
+        def show(b: bytes | None) -> str:
+            return "nothing" if b is None else b[:300].decode("utf-8", "replace")
+
+        return f"first divergence at tick {self.tick}, key {self.key} (written by {self.writer}):\n  recorded: {show(self.expected)}\n  replayed: {show(self.got)}"
+
+
+@dataclass(frozen=True)
+class Verdict:
+    compared: int
+    ticks: int
+    mismatch: Mismatch | None
+
+    @property
+    def ok(self) -> bool:
+        return self.mismatch is None
+
+
+def writer_of(topic: str) -> str:
+    agent = keys.CONTRIBUTION.owner(topic)
+    return agent if agent is not None else "sim"
+
+
+def _index(rec: Recording) -> dict[tuple[int, str], list[bytes]]:
+    out: dict[tuple[int, str], list[bytes]] = defaultdict(list)
+    for r in rec.records:
+        if not r.deterministic:
+            continue
+        key = keys.lookup(r.topic)
+        tick = codec.decode(key, r.payload, "recording").tick
+        out[(tick, r.topic)].append(r.payload)
+    return out
+
+
+def compare(recorded: Recording, replayed: Recording) -> Verdict:
+    a, b = _index(recorded), _index(replayed)
+    slots = sorted(set(a) | set(b))
+    compared = 0
+    for slot in slots:
+        ra, rb = a.get(slot, []), b.get(slot, [])
+        for i in range(max(len(ra), len(rb))):
+            pa = ra[i] if i < len(ra) else None
+            pb = rb[i] if i < len(rb) else None
+            if pa != pb:
+                return Verdict(compared, slot[0], Mismatch(slot[0], slot[1], writer_of(slot[1]), pa, pb))
+            compared += 1
+    ticks = max((s[0] for s in slots), default=-1) + 1
+    return Verdict(compared, ticks, None)

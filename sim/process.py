@@ -1,0 +1,94 @@
+"""``ardoise sim``: the simulation process, home of the master agent."""
+
+from __future__ import annotations
+
+import json
+import logging
+import sys
+import time
+
+from ardoise.bus import codec, keys, process
+from ardoise.bus import launch as launchfile
+from ardoise.bus.blackboard import Bus
+from ardoise.bus.session import BusConfig
+from ardoise.bus.tick import ReplaySchedule
+from ardoise.sim.master import Master, MasterConfig
+from ardoise.sim.scene import load_scene
+from ardoise.sim.world import World
+
+log = logging.getLogger("ardoise.sim")
+
+EXIT_ABORTED = 3
+
+
+def master_config(launch: launchfile.Launch) -> MasterConfig:
+    s = launch.spec
+    return MasterConfig(
+        mode=s.mode,
+        tick_hz=s.tick_hz,
+        max_ticks=s.max_ticks,
+        deadline_s=s.deadline_s,
+        stall_timeout_s=s.stall_timeout_s,
+        delta_pos=s.delta_pos,
+        delta_or=s.delta_or,
+        agents=[(a.name, a.rate, a.paused) for a in s.agents],
+        devices=[(d.name, launchfile.device_lockstep(s, d)) for d in s.devices],
+        recorder=s.record.enabled,
+        stop_on_goal=s.stop_on_goal,
+    )
+
+
+def run(bus_config: BusConfig, launch: launchfile.Launch, schedule: ReplaySchedule | None = None) -> int:
+    cfg = master_config(launch)
+    if schedule is not None:
+        scene = codec.decode(keys.SCENE, schedule.scene, "recording")
+        cfg.devices = []  # inputs come from the recording
+    else:
+        scene = load_scene(launch.spec.scene)
+    with Bus(bus_config, launch.run_id, "sim") as bus:
+        master = Master(bus, cfg, World(scene), schedule)
+        process.on_signals(lambda: master.stop("stopped by signal"))
+        wait_for = [a.name for a in launch.spec.agents]
+        if schedule is None:
+            wait_for += [d.name for d in launch.spec.devices]
+        if launch.spec.record.enabled:
+            wait_for.append("recorder")
+        missing = master.start(wait_for)
+        if missing:
+            log.error("processes not alive after 60 s: %s", ", ".join(missing))
+            return 2
+        t0 = time.monotonic()
+        outcome = master.run()
+        wall = time.monotonic() - t0
+        report = {
+            "reached": outcome.reached,
+            "ticks": outcome.ticks,
+            "wall_s": round(wall, 3),
+            "ticks_per_s": round(outcome.ticks / wall, 1) if wall > 0 else None,
+            "min_clearance_m": outcome.min_clearance_m,
+            "max_penetration_m": outcome.max_penetration_m,
+            "path_length_m": round(outcome.path_length_m, 4),
+            "final_distance_m": round(outcome.final_distance_m, 4),
+            "aborted": master.aborted,
+            "rejected": bus.rejections,
+        }
+        print("OUTCOME " + json.dumps(report), flush=True)
+        return EXIT_ABORTED if master.aborted and master.aborted != "stopped by signal" else 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = process.parser("ardoise sim", "the simulation process (master agent)")
+    p.add_argument("--replay", default=None, help="re-simulate against this recording's inputs and ledger")
+    args = p.parse_args(argv)
+    process.setup_logging(args.log_level)
+    launch = process.read_launch(args.launch_json)
+    schedule = None
+    if args.replay:
+        from ardoise.recordings.schedule import schedule_from
+
+        schedule = schedule_from(args.replay)
+    return run(process.bus_from_args(args), launch, schedule)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,250 @@
+"""Scene files: the YAML description of a world, loaded into a bus :class:`Scene`.
+
+::
+
+    name: trap
+    leader: bottle                    # the leading (movable) body
+    bodies:
+      - name: panel_left
+        shape: {type: box, size: [0.05, 1.0, 2.0]}      # full extents [m]
+        position: [0.0, -0.7, 1.0]                      # [m], default origin
+        orientation: [0, 0, 0, 1]     # unit quaternion (x, y, z, w); or rpy: [r, p, y] [deg]
+        static: true                  # default
+      - name: bracket
+        shape: {type: mesh, file: bracket.stl, scale: 0.001}  # STL or OBJ, relative to this file
+      - name: bottle
+        shape: {type: cylinder, radius: 0.1, length: 0.6}    # length along local z
+        static: false
+    target:
+      position: [1.0, 0.0, 1.0]
+      orientation: [0, 0, 0, 1]       # or rpy
+      tolerance_m: 0.02
+      tolerance_rad: 0.1              # .inf ignores orientation
+
+``rpy`` is roll, pitch, yaw in degrees with ``R = Rz(yaw) Ry(pitch) Rx(roll)``.
+Every error names the file, the field and its line.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import msgspec
+import numpy as np
+import trimesh
+
+from ardoise.bus.messages import Body, Box, Cylinder, Mesh, Pose, Scene, Shape, Sphere, Target
+from ardoise.bus.specfile import load, spec_error
+from ardoise.errors import SpecError
+from ardoise.sim.rotations import rpy_to_quat
+
+Vec3 = tuple[float, float, float]
+Quat = tuple[float, float, float, float]
+
+UNIT_TOLERANCE = 1e-6  # largest |norm - 1| accepted for a quaternion
+
+
+class _Spec(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    pass
+
+
+class BoxSpec(_Spec, frozen=True, tag_field="type", tag="box"):
+    size: Vec3  # full extents along local x, y, z [m]
+
+
+class CylinderSpec(_Spec, frozen=True, tag_field="type", tag="cylinder"):
+    radius: float  # [m]
+    length: float  # along local z [m]
+
+
+class SphereSpec(_Spec, frozen=True, tag_field="type", tag="sphere"):
+    radius: float  # [m]
+
+
+class MeshSpec(_Spec, frozen=True, tag_field="type", tag="mesh"):
+    file: str  # STL or OBJ, relative to the scene file
+    scale: float = 1.0  # [m] per file unit
+
+
+ShapeSpec = BoxSpec | CylinderSpec | SphereSpec | MeshSpec
+
+
+class BodySpec(_Spec, frozen=True):
+    name: str
+    shape: ShapeSpec
+    position: Vec3 = (0.0, 0.0, 0.0)  # [m]
+    orientation: Quat | None = None  # (x, y, z, w)
+    rpy: Vec3 | None = None  # [deg]
+    static: bool = True
+
+
+class TargetSpec(_Spec, frozen=True):
+    position: Vec3  # [m]
+    orientation: Quat | None = None
+    rpy: Vec3 | None = None  # [deg]
+    tolerance_m: float = 0.02
+    tolerance_rad: float = 0.1
+
+
+class SceneSpec(_Spec, frozen=True):
+    name: str
+    leader: str
+    bodies: list[BodySpec]
+    target: TargetSpec
+
+
+MESH_SUFFIXES = (".stl", ".obj")
+
+
+def _check_binary_stl(data: bytes) -> None:
+    """Refuse a binary STL whose size disagrees with its triangle count (trimesh
+    would otherwise fall back to decoding it as text and fail obscurely)."""
+    if data.lstrip()[:5].lower() == b"solid":
+        return  # ASCII STL (or a binary one whose header says "solid": trimesh checks it)
+    if len(data) < 84:
+        raise SpecError(f"not a valid STL: {len(data)} bytes, shorter than the 84-byte binary header")
+    count = int.from_bytes(data[80:84], "little")
+    if len(data) != 84 + 50 * count:
+        raise SpecError(
+            f"not a valid STL: the binary header declares {count} triangles "
+            f"({84 + 50 * count} bytes), the file has {len(data)} bytes"
+        )
+
+
+def read_mesh(file: Path) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices (n, 3) and triangles (m, 3) of an STL or OBJ file; raises :class:`SpecError`."""
+    if file.suffix.lower() not in MESH_SUFFIXES:
+        raise SpecError(f"mesh file `{file}`: expected an .stl or .obj file, got `{file.suffix}`")
+    try:
+        data = file.read_bytes()
+    except FileNotFoundError:
+        raise SpecError(f"mesh file `{file}` does not exist") from None
+    except OSError as exc:
+        raise SpecError(f"mesh file `{file}`: cannot read: {exc}") from None
+    if not data.strip():
+        raise SpecError(f"mesh file `{file}` is empty, expected a triangle mesh")
+    try:
+        if file.suffix.lower() == ".stl":
+            _check_binary_stl(data)
+        mesh = trimesh.load(file, force="mesh")
+    except SpecError as exc:
+        raise SpecError(f"mesh file `{file}`: {exc}") from None
+    except Exception as exc:  # trimesh raises many kinds on a corrupt file
+        raise SpecError(f"mesh file `{file}`: not a readable mesh ({type(exc).__name__}: {exc})") from None
+    vertices = np.asarray(getattr(mesh, "vertices", np.zeros((0, 3))), dtype=float)
+    triangles = np.asarray(getattr(mesh, "faces", np.zeros((0, 3))), dtype=int)
+    if triangles.ndim != 2 or triangles.shape[1] != 3 or len(triangles) == 0:
+        raise SpecError(f"mesh file `{file}` has no triangles, expected a non-empty triangle mesh")
+    if not np.isfinite(vertices).all():
+        raise SpecError(f"mesh file `{file}` has non-finite vertex coordinates")
+    return vertices, triangles
+
+
+class _Checker:
+    """Semantic checks of a converted spec; every error names the field and its line."""
+
+    def __init__(self, source: str, lines: dict[tuple, int], folder: Path) -> None:
+        self.source, self.lines, self.folder = source, lines, folder
+
+    def error(self, path: tuple, reason: str) -> SpecError:
+        return spec_error(self.source, self.lines, path, reason)
+
+    def finite(self, path: tuple, values: tuple[float, ...]) -> None:
+        if not all(math.isfinite(v) for v in values):
+            raise self.error(path, f"expected finite numbers, got {list(values)}")
+
+    def positive(self, path: tuple, value: float, what: str = "length [m]") -> None:
+        if not (math.isfinite(value) and value > 0.0):
+            raise self.error(path, f"expected a positive {what}, got {value}")
+
+    def pose(self, path: tuple, spec: BodySpec | TargetSpec) -> Pose:
+        self.finite(path + ("position",), spec.position)
+        if spec.orientation is not None and spec.rpy is not None:
+            raise self.error(path + ("rpy",), "give either `orientation` (quaternion x, y, z, w) or `rpy`, not both")
+        if spec.rpy is not None:
+            self.finite(path + ("rpy",), spec.rpy)
+            roll, pitch, yaw = (math.radians(a) for a in spec.rpy)
+            q = rpy_to_quat(roll, pitch, yaw)
+            orientation: Quat = (float(q[0]), float(q[1]), float(q[2]), float(q[3]))
+        elif spec.orientation is not None:
+            orientation = spec.orientation
+            self.finite(path + ("orientation",), orientation)
+            norm = math.sqrt(sum(c * c for c in orientation))
+            if abs(norm - 1.0) > UNIT_TOLERANCE:
+                raise self.error(
+                    path + ("orientation",),
+                    f"expected a unit quaternion (x, y, z, w), got {list(orientation)} of norm {norm:.6g}",
+                )
+        else:
+            orientation = (0.0, 0.0, 0.0, 1.0)
+        return Pose(position=spec.position, orientation=orientation)
+
+    def shape(self, path: tuple, spec: ShapeSpec) -> Shape:
+        if isinstance(spec, BoxSpec):
+            for i, v in enumerate(spec.size):
+                self.positive(path + ("size", i), v, "full extent [m]")
+            return Box(size=spec.size)
+        if isinstance(spec, CylinderSpec):
+            self.positive(path + ("radius",), spec.radius, "radius [m]")
+            self.positive(path + ("length",), spec.length)
+            return Cylinder(radius=spec.radius, length=spec.length)
+        if isinstance(spec, SphereSpec):
+            self.positive(path + ("radius",), spec.radius, "radius [m]")
+            return Sphere(radius=spec.radius)
+        return self.mesh(path, spec)
+
+    def mesh(self, path: tuple, spec: MeshSpec) -> Mesh:
+        self.positive(path + ("scale",), spec.scale, "scale [m per file unit]")
+        file = self.folder / spec.file
+        try:
+            vertices, triangles = read_mesh(file)
+        except SpecError as exc:
+            raise self.error(path + ("file",), str(exc)) from None
+        scaled = np.asarray(vertices, dtype=float) * spec.scale
+        return Mesh(
+            vertices=[(float(x), float(y), float(z)) for x, y, z in scaled],
+            triangles=[(int(a), int(b), int(c)) for a, b, c in triangles],
+            source=spec.file,
+        )
+
+    def body(self, i: int, spec: BodySpec) -> Body:
+        path = ("bodies", i)
+        if not spec.name:
+            raise self.error(path + ("name",), "expected a non-empty body name")
+        shape = self.shape(path + ("shape",), spec.shape)
+        return Body(name=spec.name, shape=shape, pose=self.pose(path, spec), static=spec.static)
+
+    def target(self, spec: TargetSpec) -> Target:
+        self.positive(("target", "tolerance_m"), spec.tolerance_m, "position tolerance [m]")
+        if not spec.tolerance_rad > 0.0:  # math.inf is allowed: orientation ignored
+            raise self.error(
+                ("target", "tolerance_rad"),
+                f"expected a positive orientation tolerance [rad] (.inf to ignore it), got {spec.tolerance_rad}",
+            )
+        return Target(pose=self.pose(("target",), spec), tolerance_m=spec.tolerance_m, tolerance_rad=spec.tolerance_rad)
+
+    def scene(self, spec: SceneSpec) -> Scene:
+        first: dict[str, int] = {}
+        for i, b in enumerate(spec.bodies):
+            if b.name in first:
+                line = self.lines.get(("bodies", first[b.name], "name"), "?")
+                raise self.error(("bodies", i, "name"), f"duplicate body name `{b.name}` (first defined at line {line})")
+            first[b.name] = i
+        if spec.leader not in first:
+            names = ", ".join(f"`{n}`" for n in first) or "none"
+            raise self.error(("leader",), f"no body named `{spec.leader}`; the bodies are: {names}")
+        if spec.bodies[first[spec.leader]].static:
+            raise self.error(
+                ("leader",),
+                f"the leader `{spec.leader}` is static; the leading body must have `static: false`",
+            )
+        bodies = [self.body(i, b) for i, b in enumerate(spec.bodies)]
+        return Scene(tick=0, name=spec.name, leader=spec.leader, bodies=bodies, target=self.target(spec.target))
+
+
+def load_scene(path: str | Path) -> Scene:
+    """Read a scene file into a :class:`Scene` at tick 0; raises :class:`SpecError`."""
+    p = Path(path)
+    spec, lines, _ = load(p, SceneSpec)
+    return _Checker(str(p), lines, p.parent).scene(spec)

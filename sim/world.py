@@ -1,0 +1,116 @@
+"""The world the sim process owns: movable rigid bodies in a static scene.
+
+The master calls :meth:`World.apply` with the combined, normalised
+displacements of a tick, then reads :meth:`poses` and
+:meth:`collision_status` to publish the new state. Statistics for the outcome
+(path length, minimum clearance, maximum penetration) accumulate here.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ardoise.bus import keys
+from ardoise.bus import messages as m
+from ardoise.bus.tick import Displacement
+from ardoise.sim.collision import CollisionWorld
+from ardoise.sim.rotations import angle_between_quats, normalise, quat_multiply, rotvec_to_quat
+
+
+class World:
+    def __init__(self, scene: m.Scene) -> None:
+        self.scene = scene
+        self.leader = scene.leader
+        self._position: dict[str, np.ndarray] = {}
+        self._orientation: dict[str, np.ndarray] = {}
+        for b in scene.bodies:
+            if not b.static:
+                self._position[b.name] = np.array(b.pose.position, dtype=np.float64)
+                self._orientation[b.name] = np.array(b.pose.orientation, dtype=np.float64)
+        self._collision = CollisionWorld(scene) if scene.bodies else None
+        self._cached: tuple[tuple, m.Collision] | None = None
+        self.path_length_m = 0.0
+        self.min_clearance_m = math.inf
+        self.max_penetration_m = 0.0
+
+    def _body_of(self, key: str) -> str | None:
+        if key == keys.LEADER_MOTION.name:
+            return self.leader
+        body = keys.MOTION.owner(key)
+        return body if body in self._position else None
+
+    def apply(self, displacements: dict[str, Displacement]) -> list[str]:
+        """Move bodies; returns the keys that named no movable body (ignored)."""
+        unknown = []
+        for key in sorted(displacements):
+            d = displacements[key]
+            body = self._body_of(key)
+            if body is None:
+                unknown.append(key)
+                continue
+            self._position[body] = self._position[body] + d.translation
+            if body == self.leader:
+                self.path_length_m += float(np.linalg.norm(d.translation))
+            if np.any(d.rotation):
+                q = quat_multiply(rotvec_to_quat(d.rotation), self._orientation[body])
+                self._orientation[body] = normalise(q)
+        return unknown
+
+    def pose(self, body: str) -> m.Pose:
+        return m.Pose(tuple(self._position[body].tolist()), tuple(self._orientation[body].tolist()))
+
+    def poses(self, tick: int) -> m.Poses:
+        return m.Poses(tick=tick, poses={name: self.pose(name) for name in sorted(self._position)})
+
+    def collision_status(self, tick: int) -> m.Collision:
+        state = tuple((n, tuple(self._position[n]), tuple(self._orientation[n])) for n in sorted(self._position))
+        if self._cached is not None and self._cached[0] == state:
+            c = self._cached[1]
+            return m.Collision(tick=tick, in_collision=c.in_collision, penetration_m=c.penetration_m, clearance_m=c.clearance_m, contacts=c.contacts)
+        if self._collision is None or self.leader not in self._position:
+            c = m.Collision(tick=tick, in_collision=False, penetration_m=0.0, clearance_m=math.inf, contacts=[])
+        else:
+            poses = {n: self.pose(n) for n in self._position}
+            r = self._collision.measure(poses=poses)
+            c = m.Collision(
+                tick=tick,
+                in_collision=r.in_collision,
+                penetration_m=float(r.penetration_m),
+                clearance_m=float(r.clearance_m),
+                contacts=list(r.contacts),
+            )
+            self.max_penetration_m = max(self.max_penetration_m, c.penetration_m)
+            if not c.in_collision:
+                self.min_clearance_m = min(self.min_clearance_m, c.clearance_m)
+        self._cached = (state, c)
+        return c
+
+    def errors(self) -> tuple[float, float]:
+        """Distance [m] and angle [rad] from the leader to the target."""
+        if self.leader not in self._position:
+            return 0.0, 0.0
+        target = self.scene.target.pose
+        d = float(np.linalg.norm(self._position[self.leader] - np.array(target.position)))
+        a = angle_between_quats(self._orientation[self.leader], target.orientation)
+        return d, a
+
+    def reached(self) -> bool:
+        if self.leader not in self._position:
+            return False
+        d, a = self.errors()
+        t = self.scene.target
+        return d <= t.tolerance_m and (math.isinf(t.tolerance_rad) or a <= t.tolerance_rad)
+
+    def outcome(self, ticks: int) -> m.Outcome:
+        d, _ = self.errors()
+        return m.Outcome(
+            tick=ticks,
+            reached=self.reached(),
+            ticks=ticks,
+            path_length_m=self.path_length_m,
+            min_clearance_m=self.min_clearance_m if math.isfinite(self.min_clearance_m) else -1.0,
+            max_penetration_m=self.max_penetration_m,
+            final_distance_m=d,
+        )
