@@ -84,7 +84,7 @@ def convert(data: Any, type_: type[T], source: str, lines: dict[tuple, int]) -> 
         msg = str(exc)
         m = _PATH_RE.search(msg)
         path = _parse_path(m.group(1)) if m else ()
-        reason = _PATH_RE.sub("", msg).rstrip(" -")
+        reason = re.sub(r"\s*-\s*at\s*$", "", _PATH_RE.sub("", msg)).strip()
         if "Object missing required field" in reason:
             field = reason.split("`")[1] if "`" in reason else "?"
             reason = f"missing required field `{field}`"

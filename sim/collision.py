@@ -97,13 +97,14 @@ def is_convex_solid(vertices: NDArray[np.float64], triangles: NDArray[np.int64])
         return False
     a, b, c = (vertices[triangles[:, i]] for i in range(3))
     normals = np.cross(b - a, c - a)
-    keep = np.linalg.norm(normals, axis=1) > 0.0
+    lengths = np.linalg.norm(normals, axis=1)
+    keep = lengths > 0.0  # degenerate triangles have no plane
+    normals, a = normals[keep] / lengths[keep, None], a[keep]
+    offsets = np.einsum("ij,ij->i", a, normals)
     tol = 1e-9 * max(float(np.ptp(vertices, axis=0).max()), 1e-300)
-    sides = set()
-    for start in range(0, len(triangles), 256):  # chunks bound the memory to 256 × vertices
-        n, p = normals[start : start + 256][keep[start : start + 256]], a[start : start + 256][keep[start : start + 256]]
-        n = n / np.linalg.norm(n, axis=1, keepdims=True)
-        h = (vertices @ n.T) - np.einsum("ij,ij->i", p, n)
+    sides: set[int] = set()
+    for start in range(0, len(normals), 256):  # chunks bound the memory to 256 × vertices
+        h = vertices @ normals[start : start + 256].T - offsets[start : start + 256]
         above, below = (h > tol).any(axis=0), (h < -tol).any(axis=0)
         if np.any(above & below):
             return False

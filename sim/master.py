@@ -109,9 +109,7 @@ class Master:
             if slot in self._inbox:
                 return  # a duplicate
             self._inbox[slot] = msg
-            current = self._tick
-        if msg.tick == current:
-            self.barrier.arrive(owner)
+        self.barrier.arrive(f"{owner}@{msg.tick}")
 
     def _on_request(self, key: keys.Key, msg: m.ControlRequest, writer: str) -> None:
         with self._lock:
@@ -207,12 +205,12 @@ class Master:
         self._publish(keys.CONTROL, self.control)
 
     def _wait_lockstep(self, t: int, due: list[str]) -> list[str]:
-        items = list(due) + [f"device:{d}@{t}" for d, lockstep in self.config.devices if lockstep]
+        items = [f"{name}@{t}" for name in due] + [f"device:{d}@{t}" for d, lockstep in self.config.devices if lockstep]
         self.barrier.arm(items)
         with self._lock:
             for name in due:
                 if (t, name) in self._inbox:
-                    self.barrier.arrive(name)
+                    self.barrier.arrive(f"{name}@{t}")
             for d, lockstep in self.config.devices:
                 s = self._samples.get(d)
                 if lockstep and s is not None and s.tick == t:
@@ -222,7 +220,7 @@ class Master:
             if self._stop.is_set():
                 return []
             waited = self.clock() - start
-            waiting = self.barrier.waiting or ["recorder (back-pressure)"]
+            waiting = [w.rpartition("@")[0] for w in self.barrier.waiting] or ["recorder (back-pressure)"]
             with self._lock:
                 lost = [w for w in waiting if w in self.order and w not in self._alive]
             log.warning("tick %d: barrier held by %s after %.1f s%s", t, ", ".join(waiting), waited, f" (lost: {', '.join(lost)})" if lost else "")
@@ -241,7 +239,6 @@ class Master:
                 for a in wanted:
                     if (a.tick, a.agent) in self._inbox:
                         self.barrier.arrive(f"{a.agent}@{a.tick}")
-            self._replay_wanted = {(a.tick, a.agent) for a in wanted}
             while not self.barrier.wait(self.config.deadline_s):
                 if self._stop.is_set():
                     return [], [], []

@@ -172,9 +172,9 @@ def test_poses_of_unknown_or_static_bodies_are_refused() -> None:
 
 def test_surface_mesh_obstacle_contact_and_clearance() -> None:
     """A surface-mesh obstacle gives exact clearance when free and the contact depth when shallow."""
-    world = world_with(Cylinder(radius=0.1, length=0.6), body("wall", open_box((1.0, 1.0, 1.0)), pose()))
-    assert sd(world, 0.7) == pytest.approx(0.1, abs=1e-6)
-    m = world.measure(leader_pose=pose(0.57))
+    world = world_with(Cylinder(radius=0.1, length=0.6), body("wall", as_mesh(two_boxes(), "two boxes"), pose()))
+    assert sd(world, -0.7) == pytest.approx(0.1, abs=1e-6)
+    m = world.measure(leader_pose=pose(-0.57))
     assert m.contacts == ("wall",) and m.penetration_m == pytest.approx(0.03, abs=1e-6)
 
 

@@ -251,3 +251,11 @@ def test_missing_scene_file(tmp_path: Path) -> None:
     """A scene path that does not exist is named."""
     with pytest.raises(SpecError, match=r"nope.yaml: no such file \(expected a YAML SceneSpec file\)"):
         load_scene(tmp_path / "nope.yaml")
+
+
+def test_trap_scenario_loads() -> None:
+    """The shipped trap scene loads, with a movable cylinder as its leader."""
+    path = Path(__file__).resolve().parents[2] / "scenarios" / "trap" / "scene.yaml"
+    scene = load_scene(path)
+    leader = next(b for b in scene.bodies if b.name == scene.leader)
+    assert isinstance(leader.shape, Cylinder) and not leader.static
