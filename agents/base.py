@@ -56,13 +56,18 @@ class Snapshot(Mapping[Key, Any]):
 
     @property
     def delta_pos(self) -> float:
-        """Δ_pos in force at this tick [m]."""
-        return self.control.delta_pos if self.control else 1.0
+        """Δ_pos in force at this tick [m] (the agent must read ``keys.CONTROL``)."""
+        return self._control().delta_pos
 
     @property
     def delta_or(self) -> float:
-        """Δ_or in force at this tick [rad]."""
-        return self.control.delta_or if self.control else 1.0
+        """Δ_or in force at this tick [rad] (the agent must read ``keys.CONTROL``)."""
+        return self._control().delta_or
+
+    def _control(self) -> m.ControlState:
+        if self.control is None:
+            raise MissingKey(f"snapshot of tick {self.tick} has no control/state: declare keys.CONTROL in reads to use Δ_pos / Δ_or")
+        return self.control
 
 
 class Contribution(Mapping[Key, m.Motion]):

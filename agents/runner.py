@@ -29,9 +29,8 @@ HISTORY = 512  # versions kept per key (realtime agents may lag a few ticks)
 
 
 def reads_of(agent: Agent) -> tuple[Key, ...]:
-    """The agent's reads, plus CONTROL which every snapshot carries."""
-    reads = tuple(agent.reads)
-    return reads if keys.CONTROL in reads else reads + (keys.CONTROL,)
+    """The keys the agent's snapshots hold (declare CONTROL to see Δ_pos / Δ_or)."""
+    return tuple(agent.reads)
 
 
 def compute(agent: Agent, name: str, snapshot: Snapshot) -> m.Contribution:
@@ -103,10 +102,7 @@ class AgentRunner:
             if msg is None:
                 return None  # that version has not arrived yet
             values[key] = msg
-        control = values.get(keys.CONTROL)
-        if keys.CONTROL not in self.agent.reads:
-            values.pop(keys.CONTROL, None)
-        return Snapshot(tick.tick, values, control)
+        return Snapshot(tick.tick, values, values.get(keys.CONTROL))
 
     def _drain(self) -> None:
         while self._pending:

@@ -99,11 +99,12 @@ class Bus:
         self.publisher(key, express).put(payload, attachment=self._attachment)
 
     # -- reading ------------------------------------------------------------------------
-    def subscribe(self, what: Key | KeyFamily, handler: Handler, raw: bool = False) -> None:
+    def subscribe(self, what: Key | KeyFamily, handler: Handler, raw: bool = False, with_payload: bool = False) -> None:
         """Call ``handler(key, message, writer)`` for each valid message on ``what``.
 
-        With ``raw`` the handler gets the payload bytes undecoded. Payloads that do
-        not decode are rejected (see :meth:`reject`), never passed on.
+        With ``raw`` the handler gets the payload bytes undecoded; with
+        ``with_payload`` it gets them as a fourth argument. Payloads that do not
+        decode are rejected (see :meth:`reject`), never passed on.
         """
         expr = what.expr(self.run) if isinstance(what, Key) else what.wildcard(self.run)
         head = f"{keys.PREFIX}/{self.run}/"
@@ -123,19 +124,48 @@ class Bus:
             except DecodeError as exc:
                 self.reject(exc)
                 return
-            handler(key, msg, writer)
+            if with_payload:
+                handler(key, msg, writer, payload)
+            else:
+                handler(key, msg, writer)
 
         self._subscribers.append(self.session.declare_subscriber(expr, on_sample))
 
-    def subscribe_all(self, handler: Callable[[str, bytes, str], None]) -> None:
-        """Every sample of the run, undecoded: ``handler(relative_name, payload, writer)``."""
+    def subscribe_exprs(self, exprs: list[str], handler: Callable[[str, bytes, str], None]) -> None:
+        """Samples on ``exprs``, undecoded: ``handler(relative_name, payload, writer)``."""
         head = f"{keys.PREFIX}/{self.run}/"
 
         def on_sample(sample: zenoh.Sample) -> None:
             if sample.kind == zenoh.SampleKind.PUT:
                 handler(str(sample.key_expr)[len(head) :], sample.payload.to_bytes(), _writer_of(sample))
 
-        self._subscribers.append(self.session.declare_subscriber(f"{head}**", on_sample))
+        for expr in exprs:
+            self._subscribers.append(self.session.declare_subscriber(expr, on_sample))
+
+    def subscribe_polled(self, exprs: list[str], capacity: int = 1 << 20) -> Callable[[], list[tuple[str, bytes, str]]]:
+        """Samples on ``exprs`` into zenoh FIFO channels (no Python callback per sample).
+
+        Returns ``drain()``, which takes everything queued so far as
+        ``(relative_name, payload, writer)``. A full channel blocks zenoh's
+        reception (back-pressure); nothing is dropped.
+        """
+        n = len(f"{keys.PREFIX}/{self.run}/")
+        subs = [self.session.declare_subscriber(e, zenoh.handlers.FifoChannel(capacity)) for e in exprs]
+        self._subscribers.extend(subs)
+        put = zenoh.SampleKind.PUT
+
+        def drain() -> list[tuple[str, bytes, str]]:
+            out = []
+            for sub in subs:
+                while True:
+                    s = sub.try_recv()
+                    if s is None:
+                        break
+                    if s.kind == put:
+                        out.append((str(s.key_expr)[n:], s.payload.to_bytes(), _writer_of(s)))
+            return out
+
+        return drain
 
     def reject(self, exc: DecodeError) -> None:
         """Count, log and publish a rejected payload; the process goes on."""

@@ -93,10 +93,15 @@ class Group:
         child.returncode = None
         threading.Thread(target=self._pump, args=(child, child.popen.stdout), daemon=True).start()
 
+    def start_one(self, child: Child) -> None:
+        self._spawn(child)
+
     def start(self) -> None:
+        """Start every child not started yet."""
         for child in self.children.values():
-            self._spawn(child)
-        self.say("started " + ", ".join(f"{c.name} (pid {c.popen.pid})" for c in self.children.values()))
+            if child.popen is None and child.returncode is None:
+                self._spawn(child)
+        self.say("started " + ", ".join(f"{c.name} (pid {c.popen.pid})" for c in self.children.values() if c.popen))
 
     def pids(self) -> dict[str, int]:
         return {n: c.popen.pid for n, c in self.children.items() if c.popen is not None}

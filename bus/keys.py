@@ -42,6 +42,10 @@ class Key(Generic[M]):
         return self.name
 
 
+_FAMILY_CACHE: dict[tuple[str, str], Key] = {}
+_LOOKUP_CACHE: dict[str, Key] = {}
+
+
 @dataclass(frozen=True)
 class KeyFamily(Generic[M]):
     """Keys with one path segment per owner, e.g. ``agent/<name>/contribution``."""
@@ -52,9 +56,13 @@ class KeyFamily(Generic[M]):
     deterministic: bool = True
 
     def __call__(self, owner: str) -> Key[M]:
-        if not owner or "/" in owner or "*" in owner or "$" in owner or "@" in owner:
-            raise ValueError(f"owner must be a single key segment, got {owner!r}")
-        return Key(self.pattern.format(owner), self.type, self.blackboard, self.deterministic)
+        key = _FAMILY_CACHE.get((self.pattern, owner))
+        if key is None:
+            if not owner or "/" in owner or "*" in owner or "$" in owner or "@" in owner:
+                raise ValueError(f"owner must be a single key segment, got {owner!r}")
+            key = Key(self.pattern.format(owner), self.type, self.blackboard, self.deterministic)
+            _FAMILY_CACHE[(self.pattern, owner)] = key
+        return key
 
     def owner(self, name: str) -> str | None:
         """The owner if ``name`` belongs to this family, else None."""
@@ -83,6 +91,7 @@ MOTION = KeyFamily("motion/{}", m.Motion)
 TICK = Key("tick", m.Tick)
 CONTRIBUTION = KeyFamily("agent/{}/contribution", m.Contribution)
 OUTCOME = Key("run/outcome", m.Outcome)
+LEDGER = Key("tick/ledger", m.Ledger, deterministic=False)  # unpacked by the recorder into CONTRIBUTION channels
 
 # --- external inputs and bookkeeping (recorded, not re-produced by replay) ---
 CONTROL_REQUEST = Key("control/request", m.ControlRequest, deterministic=False)
@@ -98,19 +107,26 @@ DROPS = Key("diag/drops", m.Drops, deterministic=False)
 LATENCY = KeyFamily("diag/latency/{}", m.Latency, deterministic=False)
 LOG = KeyFamily("diag/log/{}", m.LogLine, deterministic=False)
 
-KEYS: tuple[Key, ...] = (LEADER_MOTION, SCENE, POSES, COLLISION, CONTROL, TICK, OUTCOME, CONTROL_REQUEST, RECORDER_ACK, STALL, LATE, DROPS)
+KEYS: tuple[Key, ...] = (LEADER_MOTION, SCENE, POSES, COLLISION, CONTROL, TICK, OUTCOME, LEDGER, CONTROL_REQUEST, RECORDER_ACK, STALL, LATE, DROPS)
 FAMILIES: tuple[KeyFamily, ...] = (MOTION, INPUT, CONTRIBUTION, DEVICE, AGENT_INFO, REJECTED, LATENCY, LOG)
 
 
 def lookup(name: str) -> Key:
     """The registered key for a relative name; raises KeyError naming the known keys."""
+    key = _LOOKUP_CACHE.get(name)
+    if key is not None:
+        return key
     for key in KEYS:
         if key.name == name:
+            _LOOKUP_CACHE[name] = key
             return key
     for fam in FAMILIES:
         owner = fam.owner(name)
         if owner is not None:
-            return fam(owner)
+            key = fam(owner)
+            if len(_LOOKUP_CACHE) < 100_000:
+                _LOOKUP_CACHE[name] = key
+            return key
     known = ", ".join([k.name for k in KEYS] + [f.pattern.format("<name>") for f in FAMILIES])
     raise KeyError(f"unknown key {name!r}; known keys: {known}")
 
@@ -121,6 +137,14 @@ def relative(expr: str, run: str) -> str:
     if not expr.startswith(head):
         raise KeyError(f"key expression {expr!r} is not under {head}")
     return expr[len(head) :]
+
+
+def recorded_exprs(run: str) -> list[str]:
+    """What the recorder subscribes to: everything but agents' contributions,
+    which it gets, exactly as applied, from the master's ledger."""
+    exprs = [k.expr(run) for k in KEYS if k not in (LEADER_MOTION, RECORDER_ACK)]
+    exprs += [f.wildcard(run) for f in FAMILIES if f not in (CONTRIBUTION, MOTION)]
+    return exprs
 
 
 def liveliness(run: str, process: str) -> str:

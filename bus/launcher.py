@@ -12,8 +12,10 @@ from __future__ import annotations
 import json
 import os
 import signal
+import socket
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -34,15 +36,34 @@ class LaunchResult:
     pids: dict[str, int] = field(default_factory=dict)
 
 
-def _hub_config(launch: launchfile.Launch) -> tuple[BusConfig, BusConfig]:
-    """(the launcher's own config, the config children get)."""
+def _bus_configs(launch: launchfile.Launch) -> tuple[BusConfig, BusConfig, str | None]:
+    """(the sim's config, everyone else's config, the sim's endpoint to wait for).
+
+    On one machine the sim is the hub: it listens on a free loopback port and
+    every other process connects to it (and listens on an ephemeral port of its
+    own, so that gossip meshes the peers). The tick traffic then goes straight
+    between the sim and each agent, never through a third process.
+    """
     base = launch.spec.bus or BusConfig()
     if launch.spec.bus is not None and launch.spec.bus.connect:
-        return base, base  # an external router or peer is the hub
+        return base, base, None  # an external router or peer is the hub
     endpoint = f"tcp/127.0.0.1:{free_port()}"
-    hub = BusConfig(mode="peer", listen=[endpoint], connect=[], multicast=base.multicast, config_file=base.config_file)
+    sim = BusConfig(mode="peer", listen=[endpoint], connect=[], multicast=base.multicast, config_file=base.config_file)
     child = BusConfig(mode="peer", listen=["tcp/127.0.0.1:0"], connect=[endpoint], multicast=base.multicast, config_file=base.config_file)
-    return hub, child
+    return sim, child, endpoint
+
+
+def wait_listening(endpoint: str, deadline_s: float, alive: Callable[[], bool]) -> bool:
+    """Wait until something accepts TCP connections on ``endpoint`` (``tcp/host:port``)."""
+    host, _, port = endpoint.removeprefix("tcp/").rpartition(":")
+    end = time.monotonic() + deadline_s
+    while time.monotonic() < end and alive():
+        try:
+            with socket.create_connection((host, int(port)), timeout=0.2):
+                return True
+        except OSError:
+            threading.Event().wait(0.02)  # poll the port, with a deadline
+    return False
 
 
 def children_of(
@@ -51,9 +72,11 @@ def children_of(
     bus_args: list[str],
     recording: Path | None,
     replay: Path | None = None,
+    sim_bus_args: list[str] | None = None,
 ) -> list[Child]:
     s = launch.spec
     common = ["--launch-json", str(launch_json), *bus_args]
+    sim_common = ["--launch-json", str(launch_json), *(sim_bus_args if sim_bus_args is not None else bus_args)]
     env = {"PYTHONPATH": os.pathsep.join(p for p in (launch.base_dir, os.environ.get("PYTHONPATH", "")) if p)}
     kids: list[Child] = []
     if recording is not None:
@@ -65,7 +88,7 @@ def children_of(
         for d in s.devices:
             kids.append(Child(d.name, python_argv("device", d.name, *common), d.restart, d.max_restarts, env))
     sim_args = ["--replay", str(replay)] if replay else []
-    kids.append(Child("sim", python_argv("sim", *common, *sim_args), env=env, essential=True))
+    kids.insert(0, Child("sim", python_argv("sim", *sim_common, *sim_args), env=env, essential=True))
     return kids
 
 
@@ -77,7 +100,10 @@ def run(
     quiet: bool = False,
     stop_event: threading.Event | None = None,
 ) -> LaunchResult:
-    """Run ``launch`` to its end; ``recording`` defaults to the launch file's record path."""
+    """Run ``launch`` to its end; ``recording`` defaults to the launch file's record path.
+
+    The sim starts first; once it listens, the launcher joins the bus and starts
+    the recorder, the agents and the devices."""
     out_dir.mkdir(parents=True, exist_ok=True)
     run_dir = out_dir / launch.run_id
     run_dir.mkdir(parents=True, exist_ok=True)
@@ -89,13 +115,19 @@ def run(
         recording = None
     if recording is not None:
         recording.parent.mkdir(parents=True, exist_ok=True)
-    hub, child = _hub_config(launch)
+    sim_bus, child, endpoint = _bus_configs(launch)
     lines: list[str] = []
     out = (lambda line: lines.append(line)) if quiet else None
     stop = stop_event or threading.Event()
     t0 = time.monotonic()
-    with Bus(hub, launch.run_id, "launcher") as bus:
-        group = Group(children_of(launch, launch_json, child.to_args(), recording, replay), out=out)
+    group = Group(children_of(launch, launch_json, child.to_args(), recording, replay, sim_bus.to_args()), out=out)
+    sim = group.children["sim"]
+    group.start_one(sim)
+    if endpoint is not None and not wait_listening(endpoint, 30.0, lambda: sim.popen is not None and sim.popen.poll() is None):
+        group.stop()
+        group.say(f"the sim did not listen on {endpoint}: " + " | ".join(sim.tail))
+        return LaunchResult(sim.returncode or 1, None, recording, [f"sim: not listening on {endpoint}"], time.monotonic() - t0, list(group.lines))
+    with Bus(child, launch.run_id, "launcher") as bus:
         outcome: dict = {}
 
         def on_line(name: str, line: str) -> None:
@@ -124,7 +156,6 @@ def run(
         finally:
             for sig, h in previous.items():
                 signal.signal(sig, h)
-    sim = group.children["sim"]
     code = sim.returncode if sim.returncode is not None else 1
     if code == 0 and group.failures:
         code = 1

@@ -190,6 +190,14 @@ class Tick(Message, frozen=True, tag="Tick/1"):
     stop: bool = False
 
 
+class Ledger(Message, frozen=True, tag="Ledger/1"):
+    """The contributions applied in the step from ``tick`` to ``tick + 1``, in the
+    order applied, as the exact bytes each agent published. The recorder files
+    them under each agent's contribution channel."""
+
+    contributions: list[msgspec.Raw]
+
+
 class AgentControl(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     rate: int = 1  # λ_i: the agent acts on ticks t with t % rate == 0
     paused: bool = False

@@ -15,9 +15,8 @@ from __future__ import annotations
 
 import json
 import logging
-import queue
 import threading
-from collections import defaultdict
+from collections import defaultdict, deque
 
 from ardoise.bus import codec, keys
 from ardoise.bus import messages as m
@@ -28,6 +27,7 @@ from ardoise.recordings.mcapfile import McapSink
 log = logging.getLogger(__name__)
 
 ACK_EVERY = 8
+POLL_S = 0.002  # lockstep: how often the writer drains the bus [s]
 
 
 class Recorder:
@@ -41,10 +41,12 @@ class Recorder:
         queue_size: int = 200_000,
     ) -> None:
         self.bus, self.sink, self.dt_ns, self.lockstep, self.horizon = bus, sink, dt_ns, lockstep, horizon
-        self._queue: queue.Queue = queue.Queue(maxsize=queue_size)
+        self._queue: deque = deque()
+        self._queue_size = queue_size
+        self._wake = threading.Event()
+        self._closing = False
         self._pending: dict[int, list[tuple[str, bytes]]] = defaultdict(list)
-        self._due: dict[int, set[str]] = {}
-        self._arrived: dict[int, set[str]] = defaultdict(set)
+        self._ledgers: set[int] = set()  # ticks whose ledger has arrived
         self._written_up_to = -1
         self._newest = -1
         self._stop_tick: int | None = None
@@ -56,29 +58,51 @@ class Recorder:
         self._thread = threading.Thread(target=self._work, name="recorder-writer", daemon=True)
 
     def start(self) -> None:
+        exprs = keys.recorded_exprs(self.bus.run)
+        if self.lockstep:
+            self._drain = self.bus.subscribe_polled(exprs)
+        else:
+            self.bus.subscribe_exprs(exprs, self._on_sample)
         self._thread.start()
-        self.bus.subscribe_all(self._on_sample)
         self.bus.declare_alive()
 
     # -- zenoh thread: enqueue only --------------------------------------------------------------
     def _on_sample(self, name: str, payload: bytes, writer: str) -> None:
-        if name.startswith(keys.RECORDER_ACK.name) or name.startswith(keys.REJECTED.pattern.format("recorder")):
+        if name == keys.RECORDER_ACK.name:
             return
-        if self.lockstep:
-            self._queue.put((name, payload, writer))
-        else:
-            try:
-                self._queue.put_nowait((name, payload, writer))
-            except queue.Full:
-                self.drops[name] += 1
+        if not self.lockstep and len(self._queue) >= self._queue_size:
+            self.drops[name] += 1  # realtime: the writer is behind; count it, never block the bus
+            return
+        self._queue.append((name, payload, writer))  # lockstep: unbounded, the master's window bounds it
+        if name == keys.TICK.name:
+            self._wake.set()  # write in batches, once a tick
 
     # -- writer thread ----------------------------------------------------------------------------
     def _work(self) -> None:
+        if self.lockstep:
+            self._work_polled()
+            return
+        q = self._queue
         while True:
-            item = self._queue.get()
-            if item is None:
+            self._wake.wait(0.05)
+            self._wake.clear()
+            while q:
+                self._handle(*q.popleft())
+            if self._closing and not q:
                 break
-            self._handle(*item)
+        self._flush_all()
+
+    def _work_polled(self) -> None:
+        """Lockstep: drain zenoh's FIFO in batches every POLL_S, no wake-up per message."""
+        while True:
+            batch = self._drain()
+            for item in batch:
+                if item[0] != keys.RECORDER_ACK.name:
+                    self._handle(*item)
+            if not batch:
+                if self._closing:
+                    break
+                self._wake.wait(POLL_S)
         self._flush_all()
 
     def _handle(self, name: str, payload: bytes, writer: str) -> None:
@@ -92,6 +116,9 @@ class Recorder:
         except DecodeError as exc:
             self._record_rejection(name, writer, exc.expected, exc.got)
             return
+        if isinstance(msg, m.Ledger):
+            self._unpack(msg, writer)
+            return
         tick = msg.tick if msg.tick >= 0 else max(self._newest, 0)
         if isinstance(msg, m.Rejection):
             self.rejected += 1
@@ -104,16 +131,31 @@ class Recorder:
         else:
             self._pending[tick].append((name, payload))
         if isinstance(msg, m.Tick):
-            self._due[msg.tick] = set(msg.due)
             self._newest = max(self._newest, msg.tick)
             if msg.stop:
                 self._stop_tick = msg.tick
-        elif isinstance(msg, m.Contribution):
-            self._arrived[msg.tick].add(msg.agent)
+                self._ledgers.add(msg.tick)
         self._write_ready()
         if self._stop_tick is not None and self._outcome is not None:
             self._flush_all()
             self.done.set()
+
+    def _unpack(self, ledger: m.Ledger, writer: str) -> None:
+        """File each applied contribution, byte for byte, under its agent's channel."""
+        for raw in ledger.contributions:
+            payload = bytes(raw)
+            try:
+                c = codec.decode(keys.CONTRIBUTION("_"), payload, writer)
+            except DecodeError as exc:
+                self._record_rejection(keys.LEDGER.name, writer, exc.expected, exc.got)
+                continue
+            key = keys.CONTRIBUTION(c.agent)
+            if c.tick <= self._written_up_to:
+                self.sink.write(key, c.tick * self.dt_ns, payload)
+            else:
+                self._pending[c.tick].append((key.name, payload))
+        self._ledgers.add(ledger.tick)
+        self._write_ready()
 
     def _record_rejection(self, name: str, writer: str, expected: str, got: str) -> None:
         self.rejected += 1
@@ -122,9 +164,7 @@ class Recorder:
         self._pending[rej.tick].append((key.name, codec.encode(rej)))
 
     def _complete(self, t: int) -> bool:
-        if t not in self._due:
-            return self._newest > t
-        return self._newest > t and self._due[t] <= self._arrived[t]
+        return t in self._ledgers and self._newest > t
 
     def _write_ready(self) -> None:
         t = self._written_up_to + 1
@@ -140,8 +180,7 @@ class Recorder:
     def _write_tick(self, t: int) -> None:
         for name, payload in sorted(self._pending.pop(t, [])):
             self.sink.write(keys.lookup(name), t * self.dt_ns, payload)
-        self._due.pop(t, None)
-        self._arrived.pop(t, None)
+        self._ledgers.discard(t)
         self._written_up_to = t
 
     def _ack(self) -> None:
@@ -162,7 +201,8 @@ class Recorder:
     # -- end ------------------------------------------------------------------------------------------
     def close(self) -> dict[str, str]:
         """Drain the queue, write everything, close the file; returns the summary."""
-        self._queue.put(None)
+        self._closing = True
+        self._wake.set()
         self._thread.join(timeout=30)
         summary = {
             "counts": json.dumps(dict(sorted(self.sink.counts.items()))),

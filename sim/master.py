@@ -25,6 +25,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Literal
 
+import msgspec
+
 from ardoise.bus import codec, keys
 from ardoise.bus import messages as m
 from ardoise.bus.blackboard import Bus, Store
@@ -80,6 +82,7 @@ class Master:
         self._last_payload: dict[str, bytes] = {}
         self._lock = threading.Lock()
         self._inbox: dict[tuple[int, str], m.Contribution] = {}
+        self._payloads: dict[tuple[int, str], bytes] = {}
         self._requests: list[m.ControlRequest] = []
         self._samples: dict[str, m.DeviceSample] = {}
         self._sample_wall: dict[str, int] = {}
@@ -96,7 +99,7 @@ class Master:
     def _reject(self, key: str, writer: str, expected: str, got: str) -> None:
         self.bus.reject(DecodeError(key, expected, got, writer))
 
-    def _on_contribution(self, key: keys.Key, msg: m.Contribution, writer: str) -> None:
+    def _on_contribution(self, key: keys.Key, msg: m.Contribution, writer: str, payload: bytes) -> None:
         owner = keys.CONTRIBUTION.owner(key.name)
         if owner not in self.control.agents:
             self._reject(key.name, writer, f"a contribution of one of {self.order}", f"one for agent {owner!r}")
@@ -109,6 +112,7 @@ class Master:
             if slot in self._inbox:
                 return  # a duplicate
             self._inbox[slot] = msg
+            self._payloads[slot] = payload
         self.barrier.arrive(f"{owner}@{msg.tick}")
 
     def _on_request(self, key: keys.Key, msg: m.ControlRequest, writer: str) -> None:
@@ -154,7 +158,7 @@ class Master:
     # -- the loop -------------------------------------------------------------------------------
     def start(self, wait_for: list[str], deadline_s: float = 60.0) -> list[str]:
         """Subscribe, then wait for the processes in ``wait_for``; returns those missing."""
-        self.bus.subscribe(keys.CONTRIBUTION, self._on_contribution)
+        self.bus.subscribe(keys.CONTRIBUTION, self._on_contribution, with_payload=True)
         self.bus.subscribe(keys.CONTROL_REQUEST, self._on_request)
         self.bus.subscribe(keys.DEVICE, self._on_device)
         self.bus.subscribe(keys.RECORDER_ACK, self._on_ack)
@@ -202,7 +206,7 @@ class Master:
                 self._reject(keys.CONTROL_REQUEST.name, req.sender, "a valid control request", refused)
         if control is not self.control or t == 0:
             self.control = m.ControlState(tick=t, delta_pos=control.delta_pos, delta_or=control.delta_or, agents=control.agents)
-        self._publish(keys.CONTROL, self.control)
+            self._publish(keys.CONTROL, self.control)
 
     def _wait_lockstep(self, t: int, due: list[str]) -> list[str]:
         items = [f"{name}@{t}" for name in due] + [f"device:{d}@{t}" for d, lockstep in self.config.devices if lockstep]
@@ -271,6 +275,8 @@ class Master:
         late: list[str] = []
         period = 1.0 / cfg.tick_hz
         next_end = self.clock() + period
+        world_version = -1
+        reached = False
         t = 0
         while True:
             self._tick = t
@@ -279,11 +285,12 @@ class Master:
                 scene = self.schedule.scene if self.schedule is not None else codec.encode(self.world.scene)
                 self._publish(keys.SCENE, payload=scene)
             self._latch(t)
-            self._publish(keys.POSES, self.world.poses(t))
-            self._publish(keys.COLLISION, self.world.collision_status(t))
-            finished = t >= last_tick or self._stop.is_set() or (
-                self.schedule is None and cfg.stop_on_goal and self.world.reached()
-            )
+            if self.world.version != world_version:
+                world_version = self.world.version
+                self._publish(keys.POSES, self.world.poses(t))
+                self._publish(keys.COLLISION, self.world.collision_status(t))
+                reached = self.world.reached()
+            finished = t >= last_tick or self._stop.is_set() or (self.schedule is None and cfg.stop_on_goal and reached)
             due = [] if finished else due_agents(t, self.order, self.control)
             tick = m.Tick(
                 tick=t,
@@ -298,6 +305,9 @@ class Master:
             if finished:
                 break
             got, applied, late = self._collect(t, due, next_end)
+            with self._lock:
+                raws = [msgspec.Raw(self._payloads.pop((a.tick, a.agent))) for a in applied]
+            self.bus.put(keys.LEDGER, m.Ledger(tick=t, contributions=raws), express=True)
             self.world.apply(combine(got, self.control))
             next_end = max(next_end + period, self.clock()) if cfg.mode == "realtime" else next_end
             t += 1

@@ -31,6 +31,7 @@ class World:
                 self._orientation[b.name] = np.array(b.pose.orientation, dtype=np.float64)
         self._collision = CollisionWorld(scene) if scene.bodies else None
         self._cached: tuple[tuple, m.Collision] | None = None
+        self.version = 0  # bumped whenever a body moves
         self.path_length_m = 0.0
         self.min_clearance_m = math.inf
         self.max_penetration_m = 0.0
@@ -50,6 +51,9 @@ class World:
             if body is None:
                 unknown.append(key)
                 continue
+            if not np.any(d.translation) and not np.any(d.rotation):
+                continue
+            self.version += 1
             self._position[body] = self._position[body] + d.translation
             if body == self.leader:
                 self.path_length_m += float(np.linalg.norm(d.translation))
@@ -70,7 +74,7 @@ class World:
             c = self._cached[1]
             return m.Collision(tick=tick, in_collision=c.in_collision, penetration_m=c.penetration_m, clearance_m=c.clearance_m, contacts=c.contacts)
         if self._collision is None or self.leader not in self._position:
-            c = m.Collision(tick=tick, in_collision=False, penetration_m=0.0, clearance_m=math.inf, contacts=[])
+            c = m.Collision(tick=tick, in_collision=False, penetration_m=0.0, clearance_m=-1.0, contacts=[])
         else:
             poses = {n: self.pose(n) for n in self._position}
             r = self._collision.measure(poses=poses)
@@ -78,11 +82,11 @@ class World:
                 tick=tick,
                 in_collision=r.in_collision,
                 penetration_m=float(r.penetration_m),
-                clearance_m=float(r.clearance_m),
+                clearance_m=float(r.clearance_m) if math.isfinite(r.clearance_m) else -1.0,  # -1: nothing to hit
                 contacts=list(r.contacts),
             )
             self.max_penetration_m = max(self.max_penetration_m, c.penetration_m)
-            if not c.in_collision:
+            if not c.in_collision and c.clearance_m >= 0:
                 self.min_clearance_m = min(self.min_clearance_m, c.clearance_m)
         self._cached = (state, c)
         return c

@@ -1,0 +1,157 @@
+"""Lockstep tick rate: ardoise against a raw zenoh-python lockstep, side by side.
+
+For N = 1, 3, 6 agent processes it measures ticks per second of
+
+* **raw**: a master publishes a tick, N processes reply, the master waits for
+  all N replies (plain zenoh-python, the same peer topology and flags);
+* **ardoise**: ``ardoise launch`` with N ``idle`` agents, recording off and on
+  (the sim's own measurement of its run loop, process start-up excluded);
+
+and prints the ratio ardoise / raw. Run: ``python bench/lockstep.py``.
+The machine is shared and noisy: compare ratios within one run, not absolute
+figures across runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import tempfile
+import textwrap
+import threading
+import time
+from pathlib import Path
+
+import zenoh
+
+from ardoise.bus import launch as launchfile
+from ardoise.bus import launcher
+from ardoise.bus.session import BusConfig, free_port, zenoh_config
+
+REPLIER = textwrap.dedent(
+    """
+    import sys, threading, zenoh
+    sys.path.insert(0, {src!r})
+    from ardoise.bus.session import BusConfig, zenoh_config
+    i, endpoint = int(sys.argv[1]), sys.argv[2]
+    conf = zenoh_config(BusConfig(connect=[endpoint]))
+    done = threading.Event()
+    with zenoh.open(conf) as s:
+        pub = s.declare_publisher(f"raw/reply/{{i}}", express=True)
+        def on_tick(sample):
+            b = sample.payload.to_bytes()
+            if b == b"stop":
+                done.set()
+                return
+            pub.put(b)
+        sub = s.declare_subscriber("raw/tick", on_tick)
+        token = s.liveliness().declare_token(f"raw/alive/{{i}}")
+        done.wait()
+    """
+)
+
+
+def raw_lockstep(n: int, ticks: int) -> float:
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    conf = zenoh_config(BusConfig(listen=[endpoint]))
+    src = str(Path(__file__).resolve().parents[1])
+    with zenoh.open(conf) as s:
+        got = threading.Event()
+        lock = threading.Lock()
+        count = [0]
+
+        def on_reply(sample: zenoh.Sample) -> None:
+            with lock:
+                count[0] += 1
+                if count[0] == n:
+                    got.set()
+
+        sub = s.declare_subscriber("raw/reply/*", on_reply)
+        alive: set[str] = set()
+        cond = threading.Condition()
+
+        def on_alive(sample: zenoh.Sample) -> None:
+            with cond:
+                alive.add(str(sample.key_expr))
+                cond.notify_all()
+
+        lsub = s.liveliness().declare_subscriber("raw/alive/*", on_alive, history=True)
+        procs = [subprocess.Popen([sys.executable, "-c", REPLIER.format(src=src), str(i), endpoint]) for i in range(n)]
+        with cond:
+            cond.wait_for(lambda: len(alive) == n, timeout=60)
+        pub = s.declare_publisher("raw/tick", express=True)
+        # the replies' subscriptions are known once the liveliness tokens are: warm up a little
+        for _ in range(20):
+            got.clear()
+            count[0] = 0
+            pub.put(b"warm")
+            got.wait(5)
+        t0 = time.perf_counter()
+        for t in range(ticks):
+            got.clear()
+            with lock:
+                count[0] = 0
+            pub.put(t.to_bytes(4, "little"))
+            if not got.wait(10):
+                raise RuntimeError(f"raw lockstep: tick {t} got {count[0]}/{n} replies")
+        elapsed = time.perf_counter() - t0
+        pub.put(b"stop")
+        for p in procs:
+            p.wait(timeout=30)
+        sub.undeclare()
+        lsub.undeclare()
+    return ticks / elapsed
+
+
+SCENE = """
+name: bench
+leader: body
+bodies:
+  - {name: body, shape: {type: sphere, radius: 0.1}, position: [0, 0, 0], static: false}
+target: {position: [10, 0, 0]}
+"""
+
+
+def ardoise_lockstep(n: int, ticks: int, record: bool, out: Path) -> float:
+    folder = Path(tempfile.mkdtemp(prefix="ardoise-bench-"))
+    (folder / "scene.yaml").write_text(SCENE)
+    agents = "\n".join(f"  - {{name: a{i}, kind: idle}}" for i in range(n))
+    (folder / "launch.yaml").write_text(
+        f"run: bench\nmode: lockstep\nmax_ticks: {ticks}\nscene: scene.yaml\nstop_on_goal: false\n"
+        f"agents:\n{agents}\nrecord: {{enabled: {'true' if record else 'false'}}}\n"
+    )
+    launch = launchfile.load(folder / "launch.yaml")
+    rec = out / f"{launch.run_id}.mcap" if record else None
+    result = launcher.run(launch, out, recording=rec, quiet=True)
+    if result.code != 0 or not result.outcome:
+        raise RuntimeError(f"ardoise run failed: {result.failures}\n" + "\n".join(l for _, l in result.lines[-20:]))
+    return float(result.outcome["ticks_per_s"])
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__)
+    p.add_argument("--ticks", type=int, default=3000)
+    p.add_argument("--agents", type=int, nargs="*", default=[1, 3, 6])
+    p.add_argument("--repeat", type=int, default=1, help="interleaved repetitions; the best of each is kept")
+    p.add_argument("--out", default=None, help="where recordings go (default: a temporary folder)")
+    args = p.parse_args(argv)
+    out = Path(args.out or tempfile.mkdtemp(prefix="ardoise-bench-runs-"))
+    rows = []
+    print(f"lockstep ticks/s, {args.ticks} ticks, best of {args.repeat}; ratio = ardoise / raw (same run)")
+    print(f"{'N':>3} {'raw':>9} {'ardoise':>9} {'ratio':>6} {'ardoise+rec':>12} {'ratio':>6}")
+    for n in args.agents:
+        raw = plain = rec = 0.0
+        for _ in range(args.repeat):  # interleave so that machine noise hits all three alike
+            raw = max(raw, raw_lockstep(n, args.ticks))
+            plain = max(plain, ardoise_lockstep(n, args.ticks, False, out))
+            rec = max(rec, ardoise_lockstep(n, args.ticks, True, out))
+        rows.append({"agents": n, "raw": raw, "ardoise": plain, "ardoise_recording": rec, "ratio": plain / raw, "ratio_recording": rec / raw})
+        print(f"{n:>3} {raw:>9.0f} {plain:>9.0f} {plain / raw:>6.2f} {rec:>12.0f} {rec / raw:>6.2f}", flush=True)
+    print(json.dumps(rows))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
