@@ -25,6 +25,7 @@ def run(bus_config: BusConfig, run_id: str, name: str, kind: str, params: dict) 
         runner = AgentRunner(bus, name, agent, kind)
         process.on_signals(runner.stop)
         runner.start()
+        process.settle()
         runner.wait()
         log.info("agent %s done after %d steps", name, runner.steps)
     return 0

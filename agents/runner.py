@@ -62,6 +62,7 @@ class AgentRunner:
         self._lock = threading.Lock()
         self._done = threading.Event()
         self._last_tick = -1
+        self._announced = False
         self.steps = 0
 
     # -- bus callbacks -----------------------------------------------------------------
@@ -84,6 +85,8 @@ class AgentRunner:
             if tick.tick <= self._last_tick:
                 return  # a duplicate (late-join query and live sample)
             self._last_tick = tick.tick
+            if not self._announced:
+                self._announce(tick.tick)
             if tick.stop:
                 self._done.set()
                 return
@@ -141,17 +144,22 @@ class AgentRunner:
             self.bus.subscribe(key, self._on_state)
         self.bus.subscribe(keys.TICK, self._on_tick)
         self._late_join()
+        self.bus.declare_alive()
+
+    def _announce(self, tick: int) -> None:
+        """Publish what this agent reads and writes (once, at the first tick it sees,
+        when the recorder is known to listen)."""
+        self._announced = True
         self.bus.put(
             keys.AGENT_INFO(self.name),
             m.AgentInfo(
-                tick=max(self._last_tick, 0),
+                tick=tick,
                 agent=self.name,
                 kind=self.kind,
                 reads=[k.name for k in self.agent.reads],
                 writes=[k.name for k in self.agent.writes],
             ),
         )
-        self.bus.declare_alive()
 
     def wait(self, timeout_s: float | None = None) -> bool:
         """Block until the run's stop tick; False if ``timeout_s`` passed first."""

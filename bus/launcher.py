@@ -47,7 +47,8 @@ def _bus_configs(launch: launchfile.Launch) -> tuple[BusConfig, BusConfig, str |
     base = launch.spec.bus or BusConfig()
     if launch.spec.bus is not None and launch.spec.bus.connect:
         return base, base, None  # an external router or peer is the hub
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    fixed = [e for e in base.listen if e.startswith("tcp/") and not e.endswith(":0")] if launch.spec.bus else []
+    endpoint = fixed[0] if fixed else f"tcp/127.0.0.1:{free_port()}"
     sim = BusConfig(mode="peer", listen=[endpoint], connect=[], multicast=base.multicast, config_file=base.config_file)
     child = BusConfig(mode="peer", listen=["tcp/127.0.0.1:0"], connect=[endpoint], multicast=base.multicast, config_file=base.config_file)
     return sim, child, endpoint

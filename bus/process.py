@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import gc
 import logging
 import signal
 import sys
@@ -23,6 +24,16 @@ def parser(prog: str, description: str) -> argparse.ArgumentParser:
 
 def setup_logging(level: str) -> None:
     logging.basicConfig(level=level.upper(), stream=sys.stderr, format="%(levelname)s %(name)s: %(message)s")
+
+
+def settle() -> None:
+    """After start-up: move what was imported out of the cyclic GC's way.
+
+    Per-tick messages are acyclic and freed by reference counting; freezing the
+    start-up heap keeps the collector's passes short on the tick path.
+    """
+    gc.collect()
+    gc.freeze()
 
 
 def read_launch(path: str) -> launchfile.Launch:

@@ -55,6 +55,7 @@ def run(bus_config: BusConfig, launch: launchfile.Launch, out: Path, replay_of: 
         rec = Recorder(bus, sink, dt_ns, lockstep=lockstep)
         process.on_signals(rec.done.set)
         rec.start()
+        process.settle()
         rec.done.wait()
         summary = rec.close()
     log.info("recorded %s: %s messages, %s dropped, %s rejected", out, sum(json.loads(summary["counts"]).values()), summary["dropped_total"], summary["rejected"])

@@ -54,6 +54,7 @@ def run(bus_config: BusConfig, launch: launchfile.Launch, schedule: ReplaySchedu
         if launch.spec.record.enabled:
             wait_for.append("recorder")
         missing = master.start(wait_for)
+        process.settle()
         if missing:
             log.error("processes not alive after 60 s: %s", ", ".join(missing))
             return 2

@@ -1,0 +1,80 @@
+"""The trap scenario end to end, through the real command line.
+
+    device (operator.csv) ──device/spacemouse/sample──▶ sim ──tick, world/*──▶ repulsion, attraction, operator
+    recorder ◀── everything (contributions via tick/ledger)
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import jsonschema
+from mcap.reader import make_reader
+
+from ardoise.recordings.mcapfile import read
+
+from .conftest import TRAP, cli
+
+
+def test_trap_runs_to_the_target_and_records(tmp_path: Path) -> None:
+    """`ardoise run trap` reaches the target with no penetration, prints the outcome and writes an MCAP."""
+    rec = tmp_path / "trap.mcap"
+    p = cli("run", "trap", "--out", str(tmp_path / "runs"), "--record", str(rec), "--quiet")
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert "reached          True" in p.stdout
+    assert "max penetration  0.0 m" in p.stdout
+    assert str(rec) in p.stdout
+    r = read(rec)
+    assert r.complete
+    outcome = json.loads(r.topic("run/outcome")[0].payload)
+    assert outcome["reached"] is True
+    assert outcome["max_penetration_m"] == 0.0
+    assert outcome["min_clearance_m"] > 0.0
+    ticks = [json.loads(x.payload)["tick"] for x in r.topic("tick")]
+    assert ticks == list(range(len(ticks)))
+    assert "ardoise" in json.loads(r.run["versions"])
+    assert r.run["launch_text"] == (TRAP / "launch.yaml").read_text()
+
+
+def test_every_channel_decodes_with_its_json_schema(tmp_path: Path) -> None:
+    """Standard MCAP reading: each channel's JSON Schema validates each of its messages."""
+    rec = tmp_path / "trap.mcap"
+    p = cli("run", "trap", "--out", str(tmp_path / "runs"), "--record", str(rec), "--quiet", "--max-ticks", "60")
+    assert p.returncode == 0, p.stdout + p.stderr
+    seen = set()
+    with open(rec, "rb") as f:
+        reader = make_reader(f, validate_crcs=True)
+        for schema, channel, message in reader.iter_messages():
+            assert schema.encoding == "jsonschema" and channel.message_encoding == "json"
+            jsonschema.validate(json.loads(message.data), json.loads(schema.data))
+            seen.add(channel.topic)
+    assert {"tick", "world/poses", "world/scene", "agent/repulsion/contribution", "input/spacemouse"} <= seen
+
+
+def test_info_summarises_a_recording(tmp_path: Path) -> None:
+    """`ardoise info` lists channels and counts, ticks, drops and errors."""
+    rec = tmp_path / "trap.mcap"
+    assert cli("run", "trap", "--out", str(tmp_path / "runs"), "--record", str(rec), "--quiet", "--max-ticks", "30").returncode == 0
+    p = cli("info", str(rec))
+    assert p.returncode == 0, p.stderr
+    assert "ticks      0..30" in p.stdout
+    assert "drops      0" in p.stdout
+    assert "errors     0 rejected messages, 0 barrier stalls" in p.stdout
+    assert "agent/attraction/contribution" in p.stdout
+
+
+def test_broken_launch_file_names_field_and_line(tmp_path: Path) -> None:
+    """A launch file with a wrong field type fails before anything starts, naming field and line."""
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(f"scene: {TRAP / 'scene.yaml'}\nagents:\n  - name: a\n    kind: idle\n    rate: fast\n")
+    p = cli("launch", str(bad))
+    assert p.returncode == 2
+    assert "bad.yaml:5" in p.stderr and "agents[0].rate" in p.stderr and "Expected `int`, got `str`" in p.stderr
+
+
+def test_missing_recording_is_a_clear_error(tmp_path: Path) -> None:
+    """`ardoise info` on a missing file says so, without a traceback."""
+    p = cli("info", str(tmp_path / "nope.mcap"))
+    assert p.returncode == 2
+    assert "no such recording" in p.stderr and "Traceback" not in p.stderr
