@@ -50,13 +50,17 @@ def verify_cli(path: Path, out_dir: Path, times: int = 1) -> int:
     return 0
 
 
-def play(path: Path, speed: float = 1.0, connect: list[str] | None = None, listen: list[str] | None = None) -> int:
+def play(path: Path, speed: float = 1.0, connect: list[str] | None = None, listen: list[str] | None = None, wait_s: float = 5.0) -> int:
     """Republish every recorded message under its original run id, paced by sim time."""
     rec = read(path)
     run_id = rec.run.get("run_id", "replay")
     conf = BusConfig(mode="peer", listen=listen or ["tcp/127.0.0.1:0"], connect=connect or [])
     records = sorted(rec.records, key=lambda r: r.log_time_ns)
     with Bus(conf, run_id, "player") as bus:
+        probe = bus.publisher(keys.TICK)
+        end = time.monotonic() + wait_s
+        while not probe.matching_status.matching and time.monotonic() < end:
+            time.sleep(0.01)  # wait, with a deadline, for someone to listen
         start = time.monotonic()
         t0 = records[0].log_time_ns if records else 0
         for r in records:

@@ -12,6 +12,7 @@ from ardoise.bus import launch as launchfile
 from ardoise.bus.blackboard import Bus
 from ardoise.bus.session import BusConfig
 from ardoise.bus.tick import ReplaySchedule
+from ardoise.errors import ArdoiseError
 from ardoise.sim.master import Master, MasterConfig
 from ardoise.sim.scene import load_scene
 from ardoise.sim.world import World
@@ -44,7 +45,11 @@ def run(bus_config: BusConfig, launch: launchfile.Launch, schedule: ReplaySchedu
         scene = codec.decode(keys.SCENE, schedule.scene, "recording")
         cfg.devices = []  # inputs come from the recording
     else:
-        scene = load_scene(launch.spec.scene)
+        try:
+            scene = load_scene(launch.spec.scene)
+        except ArdoiseError as exc:
+            log.error("%s", exc)
+            return 2
     with Bus(bus_config, launch.run_id, "sim") as bus:
         master = Master(bus, cfg, World(scene), schedule)
         process.on_signals(lambda: master.stop("stopped by signal"))

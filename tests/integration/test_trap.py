@@ -78,3 +78,13 @@ def test_missing_recording_is_a_clear_error(tmp_path: Path) -> None:
     p = cli("info", str(tmp_path / "nope.mcap"))
     assert p.returncode == 2
     assert "no such recording" in p.stderr and "Traceback" not in p.stderr
+
+
+def test_broken_scene_file_fails_before_start(tmp_path: Path) -> None:
+    """A scene with a bad shape is refused with its field and line, and no process starts."""
+    (tmp_path / "scene.yaml").write_text("name: s\nleader: b\nbodies:\n  - name: b\n    shape: {type: box, size: [1, -1, 1]}\n    static: false\ntarget: {position: [0, 0, 0]}\n")
+    (tmp_path / "launch.yaml").write_text("scene: scene.yaml\n")
+    p = cli("launch", str(tmp_path / "launch.yaml"), "--out", str(tmp_path / "runs"))
+    assert p.returncode == 2
+    assert "scene.yaml:5" in p.stderr and "bodies[0].shape" in p.stderr
+    assert "[launch] started" not in p.stdout

@@ -58,8 +58,11 @@ def cmd_launch(args: argparse.Namespace) -> int:
     from ardoise.bus import launch as launchfile
     from ardoise.bus import launcher
 
+    from ardoise.sim.scene import load_scene
+
     path = scenario_path(args.file)
     launch = launchfile.load(path)
+    load_scene(launch.spec.scene)  # a broken scene fails here, before any process starts
     overrides = {}
     if args.max_ticks is not None:
         overrides["max_ticks"] = args.max_ticks
