@@ -134,12 +134,13 @@ class ReplaySchedule:
     """What a recorded run decided, fed back to the master by ``replay``.
 
     ``applied[t]`` lists the contributions applied in the step from t to t+1, in
-    order; ``inputs[t]`` and ``control[t]`` are the raw payloads the master
+    order, and ``late[t]`` the agents that were late at t; ``inputs[t]`` and ``control[t]`` are the raw payloads the master
     latched at tick t; ``last_tick`` is the recorded stop tick.
     """
 
     scene: bytes
     last_tick: int
     applied: dict[int, list[m.Applied]] = field(default_factory=dict)
+    late: dict[int, list[str]] = field(default_factory=dict)
     inputs: dict[int, list[tuple[str, bytes]]] = field(default_factory=dict)
     control: dict[int, bytes] = field(default_factory=dict)

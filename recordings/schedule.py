@@ -20,6 +20,7 @@ def schedule_of(rec: Recording) -> ReplaySchedule:
             tick = codec.decode(keys.TICK, r.payload, "recording")
             if tick.tick > 0:
                 sched.applied[tick.tick - 1] = list(tick.applied)
+                sched.late[tick.tick - 1] = list(tick.late)
             if tick.stop:
                 last_tick = tick.tick
         elif r.topic == keys.CONTROL.name:

@@ -249,7 +249,7 @@ class Master:
                 log.warning("replay tick %d: waiting for %s", t, ", ".join(self.barrier.waiting))
             with self._lock:
                 got = [self._inbox.pop((a.tick, a.agent)) for a in wanted]
-            return got, list(wanted), []
+            return got, list(wanted), list(self.schedule.late.get(t, []))
         if self.config.mode == "lockstep":
             due = self._wait_lockstep(t, due)
             with self._lock:

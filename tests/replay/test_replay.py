@@ -96,3 +96,43 @@ def test_live_control_changes_are_applied_recorded_and_replayed(tmp_path: Path) 
     assert last["tick"] > 0
     v = cli("replay", str(rec), "--verify", "--out", str(tmp_path / "replays"))
     assert v.returncode == 0, v.stdout + v.stderr
+
+
+SLOW = """
+import time
+from ardoise.agents.base import Contribution
+from ardoise.bus import keys
+from ardoise.bus import messages as m
+
+
+class Slow:
+    '''Computes for longer than a tick lasts (busy, as a heavy planner would).'''
+    reads = ()
+    writes = (keys.LEADER_MOTION,)
+
+    def step(self, snapshot):
+        end = time.perf_counter() + 0.012
+        while time.perf_counter() < end:
+            pass
+        return Contribution({keys.LEADER_MOTION: m.Motion(translation=(0.3, 0.0, 0.0))})
+"""
+
+
+def test_late_contributions_in_realtime_are_recorded_and_replay(tmp_path: Path) -> None:
+    """In realtime, a contribution that misses its tick is applied at a later tick; the ledger says so and the run replays exactly."""
+    path = write_launch(
+        tmp_path / "slow",
+        "run: slow\nmode: realtime\ntick_hz: 200\nmax_ticks: 60\nstop_on_goal: false\nscene: scene.yaml\n"
+        "agents:\n  - {name: attraction, kind: attraction}\n  - {name: slow, kind: 'user_agents:Slow'}\n",
+        files={"user_agents.py": SLOW},
+    )
+    rec = tmp_path / "slow.mcap"
+    assert cli("launch", str(path), "--out", str(tmp_path / "runs"), "--record", str(rec), "--quiet").returncode == 0
+    r = read(rec)
+    ticks = [json.loads(x.payload) for x in r.topic("tick")]
+    late_applied = [(t["tick"], a) for t in ticks for a in t["applied"] if a[0] == "slow" and a[1] < t["tick"] - 1]
+    assert late_applied, "no contribution of the slow agent was applied late"
+    assert any("slow" in t["late"] for t in ticks)
+    assert r.topic("diag/late")
+    v = cli("replay", str(rec), "--verify", "--out", str(tmp_path / "replays"))
+    assert v.returncode == 0, v.stdout + v.stderr
