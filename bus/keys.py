@@ -82,6 +82,7 @@ POSES = Key("world/poses", m.Poses, blackboard=True)
 COLLISION = Key("world/collision", m.Collision, blackboard=True)
 CONTROL = Key("control/state", m.ControlState, blackboard=True)
 INPUT = KeyFamily("input/{}", m.Input, blackboard=True)
+MOCAP_INPUT = KeyFamily("input/{}/frame", m.MocapInput, blackboard=True)
 
 # --- what agents write: motions of bodies, inside their contributions ---
 LEADER_MOTION = Key("motion/leader", m.Motion)
@@ -96,6 +97,7 @@ LEDGER = Key("tick/ledger", m.Ledger, deterministic=False)  # unpacked by the re
 # --- external inputs and bookkeeping (recorded, not re-produced by replay) ---
 CONTROL_REQUEST = Key("control/request", m.ControlRequest, deterministic=False)
 DEVICE = KeyFamily("device/{}/sample", m.DeviceSample, deterministic=False)
+MOCAP = KeyFamily("device/{}/frame", m.MocapFrame, deterministic=False)
 AGENT_INFO = KeyFamily("agent/{}/info", m.AgentInfo, deterministic=False)
 RECORDER_ACK = Key("recorder/ack", m.RecorderAck, deterministic=False)
 
@@ -108,7 +110,7 @@ LATENCY = KeyFamily("diag/latency/{}", m.Latency, deterministic=False)
 LOG = KeyFamily("diag/log/{}", m.LogLine, deterministic=False)
 
 KEYS: tuple[Key, ...] = (LEADER_MOTION, SCENE, POSES, COLLISION, CONTROL, TICK, OUTCOME, LEDGER, CONTROL_REQUEST, RECORDER_ACK, STALL, LATE, DROPS)
-FAMILIES: tuple[KeyFamily, ...] = (MOTION, INPUT, CONTRIBUTION, DEVICE, AGENT_INFO, REJECTED, LATENCY, LOG)
+FAMILIES: tuple[KeyFamily, ...] = (MOTION, INPUT, MOCAP_INPUT, CONTRIBUTION, DEVICE, MOCAP, AGENT_INFO, REJECTED, LATENCY, LOG)
 
 
 def lookup(name: str) -> Key:

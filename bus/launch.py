@@ -50,11 +50,30 @@ class AgentEntry(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     host: str | None = None
 
 
+DeviceKind = Literal["track", "spacenav", "hid", "c3d", "bvh", "natnet", "recording"]
+PLAYERS = ("track", "c3d", "bvh", "recording")  # can give the sample of any tick
+NEEDS_FILE = ("track", "c3d", "bvh", "recording")
+
+
+class ShapingEntry(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    dead_zone: float = 0.05  # fraction of full scale below which an axis reads 0
+    sensitivity: float | list[float] = 1.0  # one gain, or one per axis (x y z rx ry rz)
+    axes: list[str] = msgspec.field(default_factory=lambda: ["x", "y", "z", "rx", "ry", "rz"])  # re-map, "-z" inverts
+    full_scale: float = 350.0  # raw device units for a full deflection
+
+
 class DeviceEntry(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     name: str
-    kind: Literal["track"] = "track"
-    file: str = ""
-    lockstep: bool | None = None  # one sample per tick; default: the run's mode
+    kind: DeviceKind = "track"
+    file: str = ""  # track CSV, C3D, BVH, recorded HID reports, or an MCAP recording
+    mapping: str = ""  # c3d/bvh: marker or joint mapping to control points (YAML)
+    socket: str = ""  # spacenav: socket path (default: $SPNAV_SOCKET or /var/run/spnav.sock)
+    source: str = ""  # recording: the device of the recording to feed back
+    port: int = 1511  # natnet: local data port
+    server: str = ""  # natnet: Motive's command endpoint host:port (optional)
+    shaping: ShapingEntry = ShapingEntry()
+    buttons: dict[int, str] = {}  # button -> action: pause:<agent>, work:<agent>, rate:<agent>:<n>, delta_pos:<m>, delta_or:<rad>
+    lockstep: bool | None = None  # players: one sample per tick; default: the run's mode
     restart: Restart = "never"
     max_restarts: int = 3
     host: str | None = None
@@ -126,8 +145,12 @@ def _check(spec: LaunchSpec, source: str, lines: dict) -> None:
     for i, d in enumerate(spec.devices):
         if not set(d.name) <= _NAME_OK or not d.name:
             raise err(("devices", i, "name"), f"must be letters, digits, '-' or '_', got {d.name!r}")
-        if d.kind == "track" and not d.file:
-            raise err(("devices", i, "file"), "a track device needs a file (CSV: time_s,tx,ty,tz,rx,ry,rz[,buttons])")
+        if d.kind in NEEDS_FILE and not d.file:
+            raise err(("devices", i, "file"), f"a {d.kind} device needs a file")
+        if d.kind == "recording" and not d.source:
+            raise err(("devices", i, "source"), "a recording device needs the name of the recorded device to feed back")
+        if d.lockstep and d.kind not in PLAYERS:
+            raise err(("devices", i, "lockstep"), f"a live {d.kind} device cannot be lockstep (only {', '.join(PLAYERS)} can)")
 
 
 def _absolute(path: str, base: Path) -> str:
@@ -151,10 +174,14 @@ def load(path: str | os.PathLike, run_id: str | None = None) -> Launch:
         raise specfile.spec_error(source, lines, ("scene",), f"no such scene file {scene}")
     devices = []
     for i, d in enumerate(spec.devices):
-        f = _absolute(d.file, base) if d.file else ""
-        if f and not Path(f).exists():
-            raise specfile.spec_error(source, lines, ("devices", i, "file"), f"no such file {f}")
-        devices.append(msgspec.structs.replace(d, file=f))
+        paths = {}
+        for field in ("file", "mapping"):
+            value = getattr(d, field)
+            if value:
+                paths[field] = _absolute(value, base)
+                if not Path(paths[field]).exists():
+                    raise specfile.spec_error(source, lines, ("devices", i, field), f"no such file {paths[field]}")
+        devices.append(msgspec.structs.replace(d, **paths))
     spec = msgspec.structs.replace(spec, scene=scene, devices=devices)
     return Launch(spec=spec, run_id=run_id or new_run_id(spec.run), source=str(Path(path).resolve()), text=text, base_dir=str(base))
 
@@ -173,6 +200,9 @@ def from_json(data: bytes | str) -> Launch:
 
 
 def device_lockstep(spec: LaunchSpec, d: DeviceEntry) -> bool:
+    """Players answer each tick in a lockstep run; live devices are latched, never waited for."""
+    if d.kind not in PLAYERS:
+        return False
     return d.lockstep if d.lockstep is not None else spec.mode == "lockstep"
 
 

@@ -144,13 +144,14 @@ class Contribution(Message, frozen=True, tag="Contribution/1"):
 # --- device input --------------------------------------------------------------
 
 
-class DeviceSample(Message, frozen=True, tag="DeviceSample/1"):
+class DeviceSample(Message, frozen=True, tag="DeviceSample/2"):
     """One sample of a 6-DOF device. ``tick`` is the tick the device meant it for
     (lockstep) or the last tick it had seen (realtime)."""
 
     device: str
     seq: int  # device-side sequence number, strictly increasing
-    device_time_ns: int  # device timestamp
+    device_time_ns: int  # the device's own timestamp (file time for a player)
+    received_ns: int  # when the bridge got it (CLOCK_MONOTONIC of its host) [ns]
     translation: Vec3  # normalised axes in [-1, 1]
     rotation: Vec3
     buttons: int = 0  # bit mask
@@ -160,10 +161,42 @@ class DeviceSample(Message, frozen=True, tag="DeviceSample/1"):
         _finite("rotation", self.rotation)
 
 
-class Input(Message, frozen=True, tag="Input/1"):
+class Input(Message, frozen=True, tag="Input/2"):
     """A device sample latched by the master at tick boundary ``tick``."""
 
     sample: DeviceSample
+
+
+class MocapPoint(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    position: Vec3  # [m]
+    orientation: Quat | None = None  # (x, y, z, w), for segments / rigid bodies
+
+    def __post_init__(self) -> None:
+        _finite("position", self.position)
+        if self.orientation is not None:
+            _finite("orientation", self.orientation)
+
+
+class MocapFrame(Message, frozen=True, tag="MocapFrame/1"):
+    """One frame of motion capture: markers, segments or control points by name.
+
+    Occluded points are left out of ``points`` and listed in ``occluded``
+    (JSON has no NaN). ``frame`` is the file's or the system's frame number.
+    """
+
+    device: str
+    seq: int  # strictly increasing per device
+    device_time_ns: int  # the system's or file's timestamp [ns]
+    received_ns: int  # when the bridge got it (CLOCK_MONOTONIC of its host) [ns]
+    frame: int
+    points: dict[str, MocapPoint]
+    occluded: list[str] = []
+
+
+class MocapInput(Message, frozen=True, tag="MocapInput/1"):
+    """A motion-capture frame latched by the master at tick boundary ``tick``."""
+
+    frame: MocapFrame
 
 
 # --- tick protocol ------------------------------------------------------------
@@ -281,7 +314,8 @@ class Drops(Message, frozen=True, tag="Drops/1"):
 class Latency(Message, frozen=True, tag="Latency/1"):
     device: str
     seq: int
-    latency_ns: int  # device event received to latched at a tick [wall ns]
+    latency_ns: int  # bridge reception (``received_ns``) to latched at tick ``tick`` [ns]
+    skipped: int = 0  # samples received since the last latch and superseded by this one
 
 
 class LogLine(Message, frozen=True, tag="LogLine/1"):

@@ -142,5 +142,5 @@ class ReplaySchedule:
     last_tick: int
     applied: dict[int, list[m.Applied]] = field(default_factory=dict)
     late: dict[int, list[str]] = field(default_factory=dict)
-    inputs: dict[int, list[tuple[str, bytes]]] = field(default_factory=dict)
+    inputs: dict[int, list[tuple[str, bytes]]] = field(default_factory=dict)  # (topic, payload)
     control: dict[int, bytes] = field(default_factory=dict)

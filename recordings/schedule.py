@@ -26,9 +26,9 @@ def schedule_of(rec: Recording) -> ReplaySchedule:
         elif r.topic == keys.CONTROL.name:
             msg = codec.decode(keys.CONTROL, r.payload, "recording")
             sched.control[msg.tick] = r.payload
-        elif keys.INPUT.owner(r.topic) is not None:
+        elif keys.INPUT.owner(r.topic) is not None or keys.MOCAP_INPUT.owner(r.topic) is not None:
             msg = codec.decode(keys.lookup(r.topic), r.payload, "recording")
-            sched.inputs.setdefault(msg.tick, []).append((keys.INPUT.owner(r.topic), r.payload))
+            sched.inputs.setdefault(msg.tick, []).append((r.topic, r.payload))
     if scene is None:
         raise RecordingError(f"{rec.path}: no {keys.SCENE.name} message: cannot re-simulate")
     if last_tick is None:

@@ -85,7 +85,7 @@ class Master:
         self._payloads: dict[tuple[int, str], bytes] = {}
         self._requests: list[m.ControlRequest] = []
         self._samples: dict[str, m.DeviceSample] = {}
-        self._sample_wall: dict[str, int] = {}
+        self._since_latch: dict[str, int] = {}
         self._latched_seq: dict[str, int] = {}
         self._ack = -1
         self._alive: set[str] = set()
@@ -119,15 +119,18 @@ class Master:
         with self._lock:
             self._requests.append(msg)
 
-    def _on_device(self, key: keys.Key, msg: m.DeviceSample, writer: str) -> None:
-        device = keys.DEVICE.owner(key.name) or ""
+    def _on_device(self, key: keys.Key, msg: m.DeviceSample | m.MocapFrame, writer: str) -> None:
+        device = keys.DEVICE.owner(key.name) or keys.MOCAP.owner(key.name) or ""
+        if writer != device or msg.device != device:
+            self._reject(key.name, writer, f"a sample of device {device} written by it", f"device={msg.device!r} written by {writer!r}")
+            return
         with self._lock:
             last = self._samples.get(device)
             if last is not None and msg.seq <= last.seq:
                 self._reject(key.name, writer, f"seq > {last.seq} (strictly increasing)", f"seq {msg.seq}")
                 return
             self._samples[device] = msg
-            self._sample_wall[device] = time.monotonic_ns()
+            self._since_latch[device] = self._since_latch.get(device, 0) + 1
         self.barrier.arrive(f"device:{device}@{msg.tick}")
 
     def _on_ack(self, key: keys.Key, msg: m.RecorderAck, writer: str) -> None:
@@ -161,6 +164,7 @@ class Master:
         self.bus.subscribe(keys.CONTRIBUTION, self._on_contribution, with_payload=True)
         self.bus.subscribe(keys.CONTROL_REQUEST, self._on_request)
         self.bus.subscribe(keys.DEVICE, self._on_device)
+        self.bus.subscribe(keys.MOCAP, self._on_device)
         self.bus.subscribe(keys.RECORDER_ACK, self._on_ack)
         self.bus.watch_alive(self._on_alive)
         self.bus.declare_alive()
@@ -173,20 +177,26 @@ class Master:
 
     def _latch(self, t: int) -> None:
         if self.schedule is not None:
-            for device, payload in self.schedule.inputs.get(t, []):
-                self._publish(keys.INPUT(device), payload=payload)
+            for topic, payload in self.schedule.inputs.get(t, []):
+                self._publish(keys.lookup(topic), payload=payload)
+            return
+        if not self.config.devices:
             return
         with self._lock:
             samples = dict(self._samples)
-            walls = dict(self._sample_wall)
+            counts, self._since_latch = self._since_latch, {}
         now = time.monotonic_ns()
         for device, _lockstep in self.config.devices:
             s = samples.get(device)
             if s is None or self._latched_seq.get(device) == s.seq:
                 continue
             self._latched_seq[device] = s.seq
-            self._publish(keys.INPUT(device), m.Input(tick=t, sample=s))
-            self.bus.put(keys.LATENCY(device), m.Latency(tick=t, device=device, seq=s.seq, latency_ns=now - walls[device]))
+            if isinstance(s, m.MocapFrame):
+                self._publish(keys.MOCAP_INPUT(device), m.MocapInput(tick=t, frame=s))
+            else:
+                self._publish(keys.INPUT(device), m.Input(tick=t, sample=s))
+            latency = m.Latency(tick=t, device=device, seq=s.seq, latency_ns=now - s.received_ns, skipped=counts.get(device, 1) - 1)
+            self.bus.put(keys.LATENCY(device), latency)
 
     def _apply_control(self, t: int) -> None:
         if self.schedule is not None:

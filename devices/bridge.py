@@ -1,0 +1,153 @@
+"""The device bridge: puts a device's samples on the bus, whatever the device.
+
+Two kinds of source:
+
+* a **player** (a recorded input track, a C3D or BVH file, a device stream of a
+  recording) can give the sample for any tick. In lockstep it answers each
+  tick t with its sample for t (``seq = t``) and the master waits for it; in
+  realtime it publishes at the file's own timing against the wall clock.
+* a **live** source (spacenavd, a HID SpaceMouse, NatNet) publishes what it
+  reads as it reads it; the master latches the latest sample at each tick
+  boundary and records the latency. A live device that is missing is not fatal:
+  the bridge says so and retries, and the run goes on without it.
+
+Button presses of a 6-DOF device become control requests (pause/work an agent,
+change a rate or Δ), which the master applies at a tick boundary and records.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from collections.abc import Callable
+from typing import Protocol
+
+from ardoise.bus import keys
+from ardoise.bus import messages as m
+from ardoise.bus.blackboard import Bus
+from ardoise.errors import ArdoiseError
+
+log = logging.getLogger(__name__)
+
+Sample = m.DeviceSample | m.MocapFrame
+
+
+class Player(Protocol):
+    """A source that can give its sample for any tick (files, recordings)."""
+
+    def for_tick(self, device: str, tick: int, sim_time_ns: int) -> Sample: ...
+
+    def timeline(self, device: str) -> list[tuple[int, Callable[[int, int], Sample]]]:
+        """(time offset [ns], make(seq, tick)) for every sample, in order: realtime playback."""
+        ...
+
+
+class Live(Protocol):
+    """A source read as it comes (a daemon, a USB device, the network)."""
+
+    def open(self) -> None: ...
+
+    def read(self, device: str, seq: int, timeout_s: float) -> list[Sample]: ...
+
+    def close(self) -> None: ...
+
+
+Action = Callable[[int], m.ControlRequest | None]  # button index -> request (on press)
+
+
+class DeviceBridge:
+    def __init__(
+        self,
+        bus: Bus,
+        name: str,
+        source: Player | Live,
+        lockstep: bool,
+        button_action: Callable[[int], m.ControlRequest | None] | None = None,
+        retry_s: float = 2.0,
+    ) -> None:
+        self.bus, self.name, self.source, self.lockstep = bus, name, source, lockstep
+        self.button_action = button_action
+        self.retry_s = retry_s
+        self.done = threading.Event()
+        self._last_tick = -1
+        self._buttons = 0
+        self._lock = threading.Lock()
+        self.published = 0
+
+    # -- publishing -----------------------------------------------------------------------
+    def _publish(self, sample: Sample) -> None:
+        if isinstance(sample, m.MocapFrame):
+            self.bus.put(keys.MOCAP(self.name), sample, express=True)
+        else:
+            self.bus.put(keys.DEVICE(self.name), sample, express=True)
+            self._buttons_changed(sample)
+        self.published += 1
+
+    def _buttons_changed(self, sample: m.DeviceSample) -> None:
+        pressed = sample.buttons & ~self._buttons
+        self._buttons = sample.buttons
+        if not pressed or self.button_action is None:
+            return
+        for bit in range(32):
+            if pressed & (1 << bit):
+                req = self.button_action(bit)
+                if req is not None:
+                    self.bus.put(keys.CONTROL_REQUEST, req)
+                    log.info("button %d: %s", bit, req)
+
+    # -- tick-driven players ---------------------------------------------------------------
+    def _on_tick(self, key: keys.Key, tick: m.Tick, writer: str) -> None:
+        with self._lock:
+            if tick.tick <= self._last_tick:
+                return
+            self._last_tick = tick.tick
+        if tick.stop:
+            self.done.set()
+            return
+        if self.lockstep:
+            self._publish(self.source.for_tick(self.name, tick.tick, tick.sim_time_ns))  # type: ignore[union-attr]
+
+    def run(self) -> int:
+        self.bus.subscribe(keys.TICK, self._on_tick)
+        if hasattr(self.source, "for_tick"):
+            self.bus.declare_alive()
+            if not self.lockstep:
+                self._play_realtime()
+            self.done.wait()
+            return 0
+        return self._run_live()
+
+    def _play_realtime(self) -> None:
+        start = time.monotonic_ns()
+        for seq, (offset_ns, make) in enumerate(self.source.timeline(self.name), start=1):  # type: ignore[union-attr]
+            due = start + offset_ns
+            while not self.done.is_set() and time.monotonic_ns() < due:
+                self.done.wait(max(0.0, (due - time.monotonic_ns()) / 1e9))
+            if self.done.is_set():
+                return
+            self._publish(make(seq, max(self._last_tick, 0)))
+
+    # -- live sources -----------------------------------------------------------------------
+    def _run_live(self) -> int:
+        src: Live = self.source  # type: ignore[assignment]
+        self.bus.declare_alive()
+        seq = 0
+        while not self.done.is_set():
+            try:
+                src.open()
+            except ArdoiseError as exc:
+                log.warning("%s; running without device %s, retrying every %.0f s", exc, self.name, self.retry_s)
+                self.done.wait(self.retry_s)
+                continue
+            log.info("device %s connected", self.name)
+            try:
+                while not self.done.is_set():
+                    for sample in src.read(self.name, seq + 1, 0.1):
+                        seq = sample.seq
+                        self._publish(sample)
+            except ArdoiseError as exc:
+                log.warning("device %s: %s; reconnecting", self.name, exc)
+            finally:
+                src.close()
+        return 0
