@@ -70,6 +70,17 @@ def cmd_launch(args: argparse.Namespace) -> int:
         overrides["mode"] = args.mode
     if args.no_record:
         overrides["record"] = launchfile.RecordEntry(enabled=False)
+    if args.listen or args.connect or args.bus_config:
+        from ardoise.bus.session import BusConfig
+
+        base = launch.spec.bus or BusConfig()
+        overrides["bus"] = BusConfig(
+            mode=base.mode,
+            listen=args.listen or base.listen,
+            connect=args.connect or base.connect,
+            multicast=base.multicast,
+            config_file=args.bus_config or base.config_file,
+        )
     if overrides:
         launch = msgspec.structs.replace(launch, spec=msgspec.structs.replace(launch.spec, **overrides))
     out_dir = Path(args.out)
@@ -138,6 +149,9 @@ def build_parser() -> argparse.ArgumentParser:
         sp.add_argument("--mode", choices=["lockstep", "realtime"], default=None)
         sp.add_argument("--quiet", action="store_true", help="do not echo the processes' logs")
         sp.add_argument("--require-goal", action="store_true", help="exit 4 when the goal is not reached")
+        sp.add_argument("--listen", action="append", default=None, metavar="ENDPOINT", help="the sim's endpoint (default: a free loopback port)")
+        sp.add_argument("--connect", action="append", default=None, metavar="ENDPOINT", help="join an existing zenoh router or peer instead")
+        sp.add_argument("--bus-config", default=None, metavar="FILE", help="a zenoh JSON5 configuration file for every process")
         sp.set_defaults(func=cmd_launch)
 
     sp = sub.add_parser("info", help="summarise a recording")

@@ -88,3 +88,22 @@ def test_broken_scene_file_fails_before_start(tmp_path: Path) -> None:
     assert p.returncode == 2
     assert "scene.yaml:5" in p.stderr and "bodies[0].shape" in p.stderr
     assert "[launch] started" not in p.stdout
+
+
+def test_bus_from_flags_and_a_zenoh_config_file(tmp_path: Path) -> None:
+    """The sim's endpoint and a zenoh JSON5 configuration file given on the command line reach every process."""
+    from ardoise.bus.session import free_port
+
+    conf = tmp_path / "zenoh.json5"
+    conf.write_text("{ transport: { unicast: { max_links: 1 } } }\n")
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    rec = tmp_path / "flags.mcap"
+    p = cli("run", "trap", "--out", str(tmp_path / "runs"), "--record", str(rec), "--max-ticks", "20", "--listen", endpoint, "--bus-config", str(conf))
+    assert p.returncode == 0, p.stdout + p.stderr
+    launch = read(rec).launch
+    assert launch["spec"]["bus"]["listen"] == [endpoint] and launch["spec"]["bus"]["config_file"] == str(conf)
+    bad = tmp_path / "bad.json5"
+    bad.write_text("{ this is not json5")
+    p = cli("run", "trap", "--out", str(tmp_path / "runs"), "--no-record", "--max-ticks", "5", "--bus-config", str(bad))
+    assert p.returncode != 0
+    assert "not a valid zenoh configuration" in p.stdout + p.stderr
