@@ -26,7 +26,6 @@ _encoder = msgspec.json.Encoder()
 
 class _Header(msgspec.Struct):
     schema: str = ""
-    tick: int | None = None
 
 
 def schema_tag(type_: type[m.Message]) -> str:
@@ -45,6 +44,11 @@ def json_schema(type_: type[m.Message]) -> bytes:
     return json.dumps(msgspec.json.schema(type_), sort_keys=True).encode()
 
 
+@lru_cache(maxsize=None)
+def _prefix(type_: type) -> bytes:
+    return b'{"schema":"' + schema_tag(type_).encode() + b'"'
+
+
 def encode(msg: m.Message) -> bytes:
     return _encoder.encode(msg)
 
@@ -58,7 +62,14 @@ def decode(key: Key[M], payload: bytes, writer: str = "unknown writer") -> M:
     """Decode ``payload`` as ``key``'s type, or raise :class:`DecodeError`
     naming what was expected, what arrived and from whom."""
     try:
-        return _decoder(key.type).decode(payload)
+        msg = _decoder(key.type).decode(payload)
+        if payload.startswith(_prefix(key.type)):
+            return msg
+        # not our own encoder's field order: check that the tag is really there
+        # (msgspec takes a missing tag for the expected one)
+        if msgspec.json.decode(payload, type=_Header).schema == schema_tag(key.type):
+            return msg
+        raise DecodeError(key.name, schema_tag(key.type), "a message without a schema tag", writer)
     except msgspec.DecodeError as exc:
         expected = schema_tag(key.type)
         try:

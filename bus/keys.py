@@ -125,7 +125,10 @@ def lookup(name: str) -> Key:
     for fam in FAMILIES:
         owner = fam.owner(name)
         if owner is not None:
-            key = fam(owner)
+            try:
+                key = fam(owner)
+            except ValueError as exc:
+                raise KeyError(f"bad key {name!r}: {exc}") from None
             if len(_LOOKUP_CACHE) < 100_000:
                 _LOOKUP_CACHE[name] = key
             return key

@@ -79,7 +79,12 @@ class Body(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
 class Target(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     pose: Pose
     tolerance_m: float = 0.02  # position tolerance to call the goal reached [m]
-    tolerance_rad: float = 0.1  # orientation tolerance [rad]; math.inf ignores orientation
+    tolerance_rad: float | None = 0.1  # orientation tolerance [rad]; None ignores orientation
+
+    def __post_init__(self) -> None:
+        _finite("tolerance_m", (self.tolerance_m,))
+        if self.tolerance_rad is not None:
+            _finite("tolerance_rad (None ignores orientation)", (self.tolerance_rad,))
 
 
 class Scene(Message, frozen=True, tag="Scene/1"):

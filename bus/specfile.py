@@ -22,7 +22,7 @@ from ardoise.errors import SpecError
 
 T = TypeVar("T")
 
-_PATH_RE = re.compile(r"`\$((?:\.[A-Za-z_][\w-]*|\[\d+\])*)`")
+_PATH_RE = re.compile(r"`\$((?:\.[A-Za-z_][\w-]*|\[\d+\]|\[\.\.\.\])*)`")
 
 
 def _index_lines(node: yaml.Node, path: tuple, out: dict[tuple, int]) -> None:
@@ -38,8 +38,12 @@ def _index_lines(node: yaml.Node, path: tuple, out: dict[tuple, int]) -> None:
 
 
 def _parse_path(text: str) -> tuple:
+    """``.agents[0].params[...]`` -> ("agents", 0, "params"): a ``[...]`` (a value
+    of a mapping, key unknown) ends the path at the mapping."""
     parts: list[Any] = []
-    for m in re.finditer(r"\.([A-Za-z_][\w-]*)|\[(\d+)\]", text):
+    for m in re.finditer(r"\.([A-Za-z_][\w-]*)|\[(\d+)\]|(\[\.\.\.\])", text):
+        if m.group(3):
+            break
         parts.append(m.group(1) if m.group(1) is not None else int(m.group(2)))
     return tuple(parts)
 
@@ -85,6 +89,10 @@ def convert(data: Any, type_: type[T], source: str, lines: dict[tuple, int]) -> 
         m = _PATH_RE.search(msg)
         path = _parse_path(m.group(1)) if m else ()
         reason = re.sub(r"\s*-\s*at\s*$", "", _PATH_RE.sub("", msg)).strip()
+        unknown = re.search(r"Object contains unknown field `([^`]+)`", reason)
+        if unknown:
+            path = path + (unknown.group(1),)
+            reason = f"unknown field `{unknown.group(1)}`"
         if "Object missing required field" in reason:
             field = reason.split("`")[1] if "`" in reason else "?"
             reason = f"missing required field `{field}`"

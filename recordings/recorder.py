@@ -109,7 +109,7 @@ class Recorder:
         try:
             key = keys.lookup(name)
         except KeyError as exc:
-            self._record_rejection(name, writer, "a registered ardoise key", str(exc))
+            self._record_rejection(name, writer, "a registered ardoise key", exc.args[0] if exc.args else str(exc))
             return
         try:
             msg = codec.decode(key, payload, writer)
@@ -137,8 +137,7 @@ class Recorder:
                 self._ledgers.add(msg.tick)
         self._write_ready()
         if self._stop_tick is not None and self._outcome is not None:
-            self._flush_all()
-            self.done.set()
+            self.done.set()  # close() writes what is pending, in canonical order
 
     def _unpack(self, ledger: m.Ledger, writer: str) -> None:
         """File each applied contribution, byte for byte, under its agent's channel."""
@@ -203,7 +202,10 @@ class Recorder:
         """Drain the queue, write everything, close the file; returns the summary."""
         self._closing = True
         self._wake.set()
-        self._thread.join(timeout=30)
+        if self._thread.is_alive():
+            self._thread.join(timeout=30)
+        else:
+            self._flush_all()
         summary = {
             "counts": json.dumps(dict(sorted(self.sink.counts.items()))),
             "drops": json.dumps(dict(sorted(self.drops.items()))),

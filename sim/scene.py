@@ -222,7 +222,7 @@ class _Checker:
                 ("target", "tolerance_rad"),
                 f"expected a positive orientation tolerance [rad] (.inf to ignore it), got {spec.tolerance_rad}",
             )
-        return Target(pose=self.pose(("target",), spec), tolerance_m=spec.tolerance_m, tolerance_rad=spec.tolerance_rad)
+        return Target(pose=self.pose(("target",), spec), tolerance_m=spec.tolerance_m, tolerance_rad=None if math.isinf(spec.tolerance_rad) else spec.tolerance_rad)
 
     def scene(self, spec: SceneSpec) -> Scene:
         first: dict[str, int] = {}

@@ -105,7 +105,7 @@ class World:
             return False
         d, a = self.errors()
         t = self.scene.target
-        return d <= t.tolerance_m and (math.isinf(t.tolerance_rad) or a <= t.tolerance_rad)
+        return d <= t.tolerance_m and (t.tolerance_rad is None or a <= t.tolerance_rad)
 
     def outcome(self, ticks: int) -> m.Outcome:
         d, _ = self.errors()

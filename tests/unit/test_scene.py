@@ -81,9 +81,9 @@ def test_defaults_origin_identity_static(tmp_path: Path) -> None:
 
 
 def test_infinite_orientation_tolerance_is_allowed(tmp_path: Path) -> None:
-    """tolerance_rad: .inf is accepted (orientation ignored)."""
+    """tolerance_rad: .inf is accepted: orientation ignored (None on the bus, where JSON has no inf)."""
     scene = load_text(tmp_path, BASE.replace("tolerance_rad: 0.1", "tolerance_rad: .inf"))
-    assert scene.target.tolerance_rad == math.inf
+    assert scene.target.tolerance_rad is None
 
 
 def test_mesh_is_loaded_scaled_relative_to_scene(tmp_path: Path) -> None:
@@ -110,9 +110,9 @@ def test_obj_mesh_is_loaded(tmp_path: Path) -> None:
 
 
 def test_unknown_field_names_line(tmp_path: Path) -> None:
-    """An unknown key is refused, naming the key and the line of the body that holds it."""
+    """An unknown key is refused, naming the key and its own line."""
     msg = error_of(tmp_path, BASE.replace("    static: false\n", "    static: false\n    mass: 2\n"))
-    assert "scene.yaml:11: field `bodies[2]`: Object contains unknown field `mass`" in msg
+    assert "scene.yaml:14: field `bodies[2].mass`: unknown field `mass`" in msg
 
 
 def test_unknown_shape_type_names_line(tmp_path: Path) -> None:
