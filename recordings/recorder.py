@@ -204,7 +204,9 @@ class Recorder:
         self._wake.set()
         if self._thread.is_alive():
             self._thread.join(timeout=30)
-        else:
+        else:  # never started, or already gone: write what is queued and pending
+            while self._queue:
+                self._handle(*self._queue.popleft())
             self._flush_all()
         summary = {
             "counts": json.dumps(dict(sorted(self.sink.counts.items()))),

@@ -379,3 +379,36 @@ def test_missing_message_is_a_divergence(tmp_path: Path) -> None:
     mismatch = compare(read(a), read(b)).mismatch
     assert mismatch is not None and (mismatch.tick, mismatch.key, mismatch.got) == (1, "world/collision", None)
     assert "replayed: nothing" in str(mismatch)
+
+
+class RealtimeFakeBus(FakeBus):
+    """Realtime recorders subscribe with callbacks, which this bus only remembers."""
+
+    def subscribe_exprs(self, exprs: list[str], handler):  # type: ignore[no-untyped-def]
+        self.handler = handler
+
+
+def test_realtime_drops_are_counted_per_channel_and_recorded(tmp_path: Path) -> None:
+    """In realtime a full queue drops, counting per channel; the counts go into a Drops message and the summary."""
+    bus = RealtimeFakeBus()
+    rec = Recorder(bus, McapSink(tmp_path / "rt.mcap", {"run_id": "unit"}), dt_ns=DT_NS, lockstep=False, queue_size=3)
+    for t in range(5):  # nobody drains: the writer thread is not started
+        bus_item = item(keys.POSES, m.Poses(tick=t, poses={}))
+        rec._on_sample(*bus_item)
+    summary = rec.close()
+    assert json.loads(summary["drops"]) == {"world/poses": 2}
+    assert summary["dropped_total"] == "2"
+    r = read(tmp_path / "rt.mcap")
+    drops = [json.loads(x.payload) for x in r.topic("diag/drops")]
+    assert drops and drops[-1]["by_key"] == {"world/poses": 2}
+    assert len(r.topic("world/poses")) == 3
+
+
+def test_lockstep_recorder_never_drops(tmp_path: Path) -> None:
+    """In lockstep the queue is unbounded (the master's window bounds it): nothing is dropped."""
+    rec = Recorder(FakeBus(), McapSink(tmp_path / "ls.mcap", {"run_id": "unit"}), dt_ns=DT_NS, lockstep=True, queue_size=3)
+    for t in range(10):
+        rec._on_sample(*item(keys.POSES, m.Poses(tick=t, poses={})))
+    summary = rec.close()
+    assert summary["dropped_total"] == "0"
+    assert len(read(tmp_path / "ls.mcap").topic("world/poses")) == 10
