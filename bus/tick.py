@@ -14,8 +14,7 @@ from __future__ import annotations
 
 import math
 import threading
-import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -88,45 +87,35 @@ def apply_request(control: m.ControlState, req: m.ControlRequest, tick: int) -> 
 class Barrier:
     """What the master still waits for at the current tick.
 
-    Items are strings (``agent name`` or ``device:<name>``); :meth:`arrive` may be
-    called from any thread. :meth:`wait` returns True when everything is in.
+    Items are strings (``<agent>@<tick>`` or ``device:<name>@<tick>``);
+    :meth:`arrive` may be called from any thread and says whether that arrival
+    completed the set, so that the thread which completes it can go on at once.
     """
 
-    def __init__(self, clock: Callable[[], float] = time.monotonic) -> None:
-        self._cond = threading.Condition()
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
         self._waiting: set[str] = set()
-        self._clock = clock
-        self.extra: Callable[[], bool] = lambda: True  # another condition (recorder back-pressure)
 
     def arm(self, items: Iterable[str]) -> None:
-        with self._cond:
+        with self._lock:
             self._waiting = set(items)
 
-    def arrive(self, item: str) -> None:
-        with self._cond:
+    def arrive(self, item: str) -> bool:
+        """Mark ``item`` in; True if the set is now complete because of it."""
+        with self._lock:
             if item in self._waiting:
                 self._waiting.discard(item)
-                if not self._waiting:
-                    self._cond.notify_all()
+                return not self._waiting
+            return False
 
-    def poke(self) -> None:
-        with self._cond:
-            self._cond.notify_all()
+    def complete(self) -> bool:
+        with self._lock:
+            return not self._waiting
 
     @property
     def waiting(self) -> list[str]:
-        with self._cond:
+        with self._lock:
             return sorted(self._waiting)
-
-    def wait(self, timeout_s: float) -> bool:
-        end = self._clock() + timeout_s
-        with self._cond:
-            while self._waiting or not self.extra():
-                left = end - self._clock()
-                if left <= 0:
-                    return False
-                self._cond.wait(left)
-            return True
 
 
 @dataclass

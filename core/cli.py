@@ -200,5 +200,22 @@ def main(argv: list[str] | None = None) -> int:
         return 2
 
 
+def entry() -> None:
+    """The console script: run, flush, and leave without interpreter finalisation.
+
+    zenoh's native threads may still deliver a callback while Python finalises,
+    which aborts the process ("FATAL: exception not rethrown"); every session is
+    closed by then, so nothing is lost by skipping finalisation.
+    """
+    import logging
+    import os
+
+    code = main()
+    logging.shutdown()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code if isinstance(code, int) else 1)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

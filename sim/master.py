@@ -91,9 +91,21 @@ class Master:
         self._alive: set[str] = set()
         self._tick = 0
         self._stop = threading.Event()
-        self.barrier = Barrier(clock)
-        self.barrier.extra = self._recorder_caught_up
+        self.barrier = Barrier()
+        self._step = threading.RLock()  # the tick state machine
+        self._finished = threading.Event()
+        self._kick = threading.Event()  # wakes the watchdog: a stop request, or the end
+        self._open: int | None = None  # the tick whose barrier is armed
+        self._next = 0
+        self._due: list[str] = []
+        self._applied: list[m.Applied] = []
+        self._late: list[str] = []
+        self._opened_at = clock()
+        self._last_tick = config.max_ticks
+        self._world_version = -1
+        self._reached = False
         self.aborted = ""
+        self._event_driven = False  # lockstep and replay: callbacks advance the ticks
 
     # -- callbacks (zenoh threads) ---------------------------------------------------------------
     def _reject(self, key: str, writer: str, expected: str, got: str) -> None:
@@ -113,7 +125,8 @@ class Master:
                 return  # a duplicate
             self._inbox[slot] = msg
             self._payloads[slot] = payload
-        self.barrier.arrive(f"{owner}@{msg.tick}")
+        if self.barrier.arrive(f"{owner}@{msg.tick}"):
+            self._on_progress()
 
     def _on_request(self, key: keys.Key, msg: m.ControlRequest, writer: str) -> None:
         with self._lock:
@@ -131,20 +144,22 @@ class Master:
                 return
             self._samples[device] = msg
             self._since_latch[device] = self._since_latch.get(device, 0) + 1
-        self.barrier.arrive(f"device:{device}@{msg.tick}")
+        if self.barrier.arrive(f"device:{device}@{msg.tick}"):
+            self._on_progress()
 
     def _on_ack(self, key: keys.Key, msg: m.RecorderAck, writer: str) -> None:
         self._ack = max(self._ack, msg.tick)
-        self.barrier.poke()
+        if self._event_driven and self._open is None:
+            self._advance()  # the master was waiting for the recorder
 
     def _on_alive(self, name: str, up: bool) -> None:
         with self._lock:
             (self._alive.add if up else self._alive.discard)(name)
 
-    def _recorder_caught_up(self) -> bool:
-        if not self.config.recorder or self.config.mode != "lockstep":
+    def _recorder_caught_up(self, t: int) -> bool:
+        if not self.config.recorder or self.config.mode != "lockstep" or self.schedule is not None:
             return True
-        return self._ack >= self._tick - self.config.window
+        return self._ack >= t - self.config.window
 
     # -- publishing -------------------------------------------------------------------------
     def _publish(self, key: keys.Key, msg: m.Message | None = None, payload: bytes | None = None) -> None:
@@ -171,9 +186,10 @@ class Master:
         return sorted(self.bus.wait_alive(wait_for, deadline_s))
 
     def stop(self, reason: str) -> None:
+        """End the run at the next tick boundary (lockstep: at once, at the open tick)."""
         self.aborted = reason
         self._stop.set()
-        self.barrier.poke()
+        self._kick.set()
 
     def _latch(self, t: int) -> None:
         if self.schedule is not None:
@@ -218,110 +234,147 @@ class Master:
             self.control = m.ControlState(tick=t, delta_pos=control.delta_pos, delta_or=control.delta_or, agents=control.agents)
             self._publish(keys.CONTROL, self.control)
 
-    def _wait_lockstep(self, t: int, due: list[str]) -> list[str]:
-        items = [f"{name}@{t}" for name in due] + [f"device:{d}@{t}" for d, lockstep in self.config.devices if lockstep]
+    # -- one tick: open it, then close it ---------------------------------------------------------
+    def _open_tick(self, t: int) -> bool:
+        """Steps 1-4 for tick t; returns True when t is the stop tick."""
+        cfg = self.config
+        self._tick = t
+        self._apply_control(t)
+        if t == 0:
+            scene = self.schedule.scene if self.schedule is not None else codec.encode(self.world.scene)
+            self._publish(keys.SCENE, payload=scene)
+        self._latch(t)
+        if self.world.version != self._world_version:
+            self._world_version = self.world.version
+            self._publish(keys.POSES, self.world.poses(t))
+            self._publish(keys.COLLISION, self.world.collision_status(t))
+            self._reached = self.world.reached()
+        finished = t >= self._last_tick or self._stop.is_set() or (
+            self.schedule is None and cfg.stop_on_goal and self._reached
+        )
+        self._due = [] if finished else due_agents(t, self.order, self.control)
+        tick = m.Tick(
+            tick=t, sim_time_ns=t * cfg.dt_ns, due=self._due, versions=dict(self.versions),
+            applied=self._applied, late=self._late, stop=finished,
+        )
+        self._opened_at = self.clock()
+        self.store.put(keys.TICK, tick, express=True)
+        return finished
+
+    def _close_tick(self, t: int, got: list[m.Contribution], applied: list[m.Applied], late: list[str]) -> None:
+        """Step 6: file the ledger, combine in order, step the world."""
+        with self._lock:
+            raws = [msgspec.Raw(self._payloads.pop((a.tick, a.agent))) for a in applied]
+        self.bus.put(keys.LEDGER, m.Ledger(tick=t, contributions=raws), express=True)
+        self.world.apply(combine(got, self.control))
+        self._applied, self._late = applied, late
+
+    def _wanted(self, t: int) -> list[tuple[int, str]]:
+        """(tick, agent) of the contributions the step after t needs, in application order."""
+        if self.schedule is not None:
+            return [(a.tick, a.agent) for a in self.schedule.applied.get(t, [])]
+        return [(t, name) for name in self._due]
+
+    def _arm(self, t: int) -> None:
+        items = [f"{agent}@{tick}" for tick, agent in self._wanted(t)]
+        if self.schedule is None:
+            items += [f"device:{d}@{t}" for d, lockstep in self.config.devices if lockstep]
         self.barrier.arm(items)
         with self._lock:
-            for name in due:
-                if (t, name) in self._inbox:
-                    self.barrier.arrive(f"{name}@{t}")
-            for d, lockstep in self.config.devices:
-                s = self._samples.get(d)
-                if lockstep and s is not None and s.tick == t:
-                    self.barrier.arrive(f"device:{d}@{t}")
-        start = self.clock()
-        while not self.barrier.wait(self.config.deadline_s):
-            if self._stop.is_set():
-                return []
-            waited = self.clock() - start
-            waiting = [w.rpartition("@")[0] for w in self.barrier.waiting] or ["recorder (back-pressure)"]
-            with self._lock:
-                lost = [w for w in waiting if w in self.order and w not in self._alive]
-            log.warning("tick %d: barrier held by %s after %.1f s%s", t, ", ".join(waiting), waited, f" (lost: {', '.join(lost)})" if lost else "")
-            self.bus.put(keys.STALL, m.Stall(tick=t, waiting_for=waiting, waited_s=round(waited, 3), lost=lost))
-            if self.config.stall_timeout_s and waited >= self.config.stall_timeout_s:
-                self.stop(f"tick {t}: barrier held by {', '.join(waiting)} for {waited:.1f} s")
-                return []
-        return due
+            present = [f"{agent}@{tick}" for tick, agent in self._wanted(t) if (tick, agent) in self._inbox]
+            present += [f"device:{d}@{t}" for d, s in self._samples.items() if s.tick == t]
+        for item in present:
+            self.barrier.arrive(item)
 
-    def _collect(self, t: int, due: list[str], tick_end: float) -> tuple[list[m.Contribution], list[m.Applied], list[str]]:
-        """The contributions to apply after tick t, in order, with the ledger and the late agents."""
-        if self.schedule is not None:
-            wanted = self.schedule.applied.get(t, [])
-            self.barrier.arm([f"{a.agent}@{a.tick}" for a in wanted])
-            with self._lock:
-                for a in wanted:
-                    if (a.tick, a.agent) in self._inbox:
-                        self.barrier.arrive(f"{a.agent}@{a.tick}")
-            while not self.barrier.wait(self.config.deadline_s):
+    # -- lockstep and replay: the barrier drives the ticks --------------------------------------------
+    def _advance(self) -> None:
+        """Close every complete tick and open the next ones, in the thread that completed
+        the barrier (no hand-over to another thread between ticks). Holds ``_step``."""
+        with self._step:
+            while not self._finished.is_set():
+                if self._open is not None:
+                    if not self.barrier.complete():
+                        return
+                    t = self._open
+                    with self._lock:
+                        wanted = self._wanted(t)
+                        got = [self._inbox.pop(slot) for slot in wanted if slot in self._inbox]
+                    late = list(self.schedule.late.get(t, [])) if self.schedule is not None else []
+                    self._close_tick(t, got, [m.Applied(c.agent, c.tick) for c in got], late)
+                    self._open = None
+                    self._next = t + 1
+                if not self._recorder_caught_up(self._next):
+                    return  # resumed by the recorder's acknowledgement
+                if self._open_tick(self._next):
+                    self._finished.set()
+                    self._kick.set()
+                    return
+                self._open = self._next
+                self._arm(self._open)
+
+    def _on_progress(self) -> None:
+        if self._open is None or self.barrier.complete():
+            self._advance()
+
+    def _watch(self) -> None:
+        """The main thread: record stalls past the deadline, abort past the stall timeout."""
+        cfg = self.config
+        while not self._finished.is_set():
+            self._kick.wait(cfg.deadline_s)
+            self._kick.clear()
+            with self._step:
+                if self._finished.is_set():
+                    break
+                waited = self.clock() - self._opened_at
                 if self._stop.is_set():
-                    return [], [], []
-                log.warning("replay tick %d: waiting for %s", t, ", ".join(self.barrier.waiting))
-            with self._lock:
-                got = [self._inbox.pop((a.tick, a.agent)) for a in wanted]
-            return got, list(wanted), list(self.schedule.late.get(t, []))
-        if self.config.mode == "lockstep":
-            due = self._wait_lockstep(t, due)
-            with self._lock:
-                got = [self._inbox.pop((t, name)) for name in due if (t, name) in self._inbox]
-            return got, [m.Applied(c.agent, c.tick) for c in got], []
-        # realtime: whatever has arrived by the end of the tick, oldest tick first, then fixed order
-        left = tick_end - self.clock()
-        if left > 0:
-            self._stop.wait(left)
+                    if self._open is not None:  # close the open tick with nothing applied
+                        self._close_tick(self._open, [], [], [])
+                        self._next, self._open = self._open + 1, None
+                    self._open_tick(self._next)  # the stop tick
+                    self._finished.set()
+                    break
+                if waited < cfg.deadline_s:
+                    continue
+                t = self._tick
+                waiting = [w.rpartition("@")[0] for w in self.barrier.waiting] or ["recorder (back-pressure)"]
+                with self._lock:
+                    lost = [w for w in waiting if w in self.order and w not in self._alive]
+            label = "replay tick" if self.schedule is not None else "tick"
+            log.warning("%s %d: barrier held by %s after %.1f s%s", label, t, ", ".join(waiting), waited, f" (lost: {', '.join(lost)})" if lost else "")
+            self.bus.put(keys.STALL, m.Stall(tick=t, waiting_for=waiting, waited_s=round(waited, 3), lost=lost))
+            if cfg.stall_timeout_s and waited >= cfg.stall_timeout_s:
+                self.stop(f"tick {t}: barrier held by {', '.join(waiting)} for {waited:.1f} s")
+
+    # -- realtime: the wall clock drives the ticks ---------------------------------------------------------
+    def _run_realtime(self) -> None:
+        period = 1.0 / self.config.tick_hz
         rank = {name: i for i, name in enumerate(self.order)}
-        with self._lock:
-            slots = sorted((s for s in self._inbox if s[0] <= t), key=lambda s: (s[0], rank.get(s[1], 1 << 30)))
-            got = [self._inbox.pop(s) for s in slots]
-        late = [name for name in due if (t, name) not in {(c.tick, c.agent) for c in got}]
-        if late:
-            self.bus.put(keys.LATE, m.Late(tick=t, agents=late))
-        return got, [m.Applied(c.agent, c.tick) for c in got], late
+        next_end = self.clock() + period
+        t = 0
+        while not self._open_tick(t):
+            left = next_end - self.clock()
+            if left > 0:
+                self._stop.wait(left)
+            with self._lock:  # whatever has arrived: oldest tick first, then the fixed order
+                slots = sorted((s for s in self._inbox if s[0] <= t), key=lambda s: (s[0], rank.get(s[1], 1 << 30)))
+                got = [self._inbox.pop(s) for s in slots]
+            arrived = {(c.tick, c.agent) for c in got}
+            late = [name for name in self._due if (t, name) not in arrived]
+            if late:
+                self.bus.put(keys.LATE, m.Late(tick=t, agents=late))
+            self._close_tick(t, got, [m.Applied(c.agent, c.tick) for c in got], late)
+            next_end = max(next_end + period, self.clock())
+            t += 1
 
     def run(self) -> m.Outcome:
-        cfg = self.config
-        last_tick = self.schedule.last_tick if self.schedule is not None else cfg.max_ticks
-        applied: list[m.Applied] = []
-        late: list[str] = []
-        period = 1.0 / cfg.tick_hz
-        next_end = self.clock() + period
-        world_version = -1
-        reached = False
-        t = 0
-        while True:
-            self._tick = t
-            self._apply_control(t)
-            if t == 0:
-                scene = self.schedule.scene if self.schedule is not None else codec.encode(self.world.scene)
-                self._publish(keys.SCENE, payload=scene)
-            self._latch(t)
-            if self.world.version != world_version:
-                world_version = self.world.version
-                self._publish(keys.POSES, self.world.poses(t))
-                self._publish(keys.COLLISION, self.world.collision_status(t))
-                reached = self.world.reached()
-            finished = t >= last_tick or self._stop.is_set() or (self.schedule is None and cfg.stop_on_goal and reached)
-            due = [] if finished else due_agents(t, self.order, self.control)
-            tick = m.Tick(
-                tick=t,
-                sim_time_ns=t * cfg.dt_ns,
-                due=due,
-                versions=dict(self.versions),
-                applied=applied,
-                late=late,
-                stop=finished,
-            )
-            self.store.put(keys.TICK, tick, express=True)
-            if finished:
-                break
-            got, applied, late = self._collect(t, due, next_end)
-            with self._lock:
-                raws = [msgspec.Raw(self._payloads.pop((a.tick, a.agent))) for a in applied]
-            self.bus.put(keys.LEDGER, m.Ledger(tick=t, contributions=raws), express=True)
-            self.world.apply(combine(got, self.control))
-            next_end = max(next_end + period, self.clock()) if cfg.mode == "realtime" else next_end
-            t += 1
-        outcome = self.world.outcome(t)
+        self._last_tick = self.schedule.last_tick if self.schedule is not None else self.config.max_ticks
+        if self.schedule is None and self.config.mode == "realtime":
+            self._run_realtime()
+        else:
+            self._event_driven = True
+            self._advance()
+            self._watch()
+        outcome = self.world.outcome(self._tick)
         self.store.put(keys.OUTCOME, outcome)
         return outcome
 
