@@ -230,95 +230,46 @@ def test_rate_without_agent_is_refused() -> None:
 # --- Barrier ------------------------------------------------------------------------------------------
 
 
-class SteppingClock:
-    """A fake clock that moves ``step`` seconds forward each time it is read."""
-
-    def __init__(self, step: float) -> None:
-        self.now, self.step, self.reads = 0.0, step, 0
-
-    def __call__(self) -> float:
-        t = self.now
-        self.now += self.step
-        self.reads += 1
-        return t
+def test_barrier_completes_on_the_last_arrival_only() -> None:
+    """arrive() says True exactly once: for the arrival that completes the armed set."""
+    barrier = Barrier()
+    barrier.arm(["a@0", "b@0", "device:d@0"])
+    assert [barrier.arrive(x) for x in ("b@0", "a@0")] == [False, False]
+    assert barrier.waiting == ["device:d@0"]
+    assert not barrier.complete()
+    assert barrier.arrive("device:d@0") is True
+    assert barrier.complete() and barrier.waiting == []
 
 
-def test_wait_is_true_when_nothing_is_armed() -> None:
-    """A barrier armed with nothing is passed at once."""
-    barrier = Barrier(clock=SteppingClock(100.0))
+def test_barrier_ignores_what_it_does_not_wait_for() -> None:
+    """Items not armed, duplicates and items of another tick change nothing."""
+    barrier = Barrier()
+    barrier.arm(["a@1"])
+    assert barrier.arrive("a@0") is False
+    assert barrier.arrive("z@1") is False
+    assert barrier.waiting == ["a@1"]
+    assert barrier.arrive("a@1") is True
+    assert barrier.arrive("a@1") is False
+
+
+def test_empty_barrier_is_complete() -> None:
+    """A tick nobody is due at is complete as soon as it is armed."""
+    barrier = Barrier()
     barrier.arm([])
-    assert barrier.wait(1.0) is True
+    assert barrier.complete()
 
 
-def test_wait_times_out_on_the_injected_clock() -> None:
-    """wait returns False once its timeout has passed on the injected clock, without sleeping."""
-    clock = SteppingClock(5.0)  # each read is 5 s later: the 1 s deadline is gone at the first check
-    barrier = Barrier(clock=clock)
-    barrier.arm(["a"])
-    assert barrier.wait(1.0) is False
-    assert clock.reads == 2
-    assert barrier.waiting == ["a"]
+def test_barrier_arrivals_from_many_threads_complete_it_once() -> None:
+    """Concurrent arrivals: exactly one thread sees the completion."""
+    import threading
 
-
-def test_wait_times_out_with_a_tiny_timeout() -> None:
-    """With the real clock, a 1 ms wait on a missing item returns False."""
     barrier = Barrier()
-    barrier.arm(["a"])
-    assert barrier.wait(0.001) is False
-
-
-def test_arrivals_from_another_thread_release_the_wait() -> None:
-    """Items arriving from another thread release wait, which returns True."""
-    barrier = Barrier()
-    barrier.arm(["a", "device:pad"])
-    thread = threading.Thread(target=lambda: [barrier.arrive(i) for i in ("device:pad", "a")])
-    thread.start()
-    try:
-        assert barrier.wait(10.0) is True
-    finally:
-        thread.join(10.0)
-    assert barrier.waiting == []
-
-
-def test_waiting_lists_what_is_missing_sorted() -> None:
-    """waiting lists the items not yet arrived, sorted; unknown arrivals are ignored."""
-    barrier = Barrier()
-    barrier.arm(["c", "a", "b"])
-    barrier.arrive("b")
-    barrier.arrive("zzz")
-    assert barrier.waiting == ["a", "c"]
-
-
-def test_arm_replaces_what_was_waited_for() -> None:
-    """arm replaces the previous set of items."""
-    barrier = Barrier()
-    barrier.arm(["a"])
-    barrier.arm(["b"])
-    assert barrier.waiting == ["b"]
-
-
-def test_extra_condition_holds_the_barrier() -> None:
-    """With every item in, wait still times out while ``extra`` is false."""
-    barrier = Barrier(clock=SteppingClock(5.0))
-    barrier.extra = lambda: False
-    barrier.arm([])
-    assert barrier.wait(1.0) is False
-
-
-def test_poke_rechecks_the_extra_condition() -> None:
-    """Another thread making ``extra`` true and poking releases the wait."""
-    barrier = Barrier()
-    ready = threading.Event()
-    barrier.extra = ready.is_set
-    barrier.arm([])
-
-    def release() -> None:
-        ready.set()
-        barrier.poke()
-
-    thread = threading.Thread(target=release)
-    thread.start()
-    try:
-        assert barrier.wait(10.0) is True
-    finally:
-        thread.join(10.0)
+    items = [f"agent{i}@7" for i in range(64)]
+    barrier.arm(items)
+    completions = []
+    threads = [threading.Thread(target=lambda x=x: completions.append(barrier.arrive(x))) for x in items]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(10)
+    assert completions.count(True) == 1 and barrier.complete()

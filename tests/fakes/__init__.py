@@ -1,0 +1,1 @@
+"""Fakes that stand in for hardware and daemons at their protocol boundary."""
