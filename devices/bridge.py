@@ -23,6 +23,8 @@ import time
 from collections.abc import Callable
 from typing import Protocol
 
+import msgspec
+
 from ardoise.bus import keys
 from ardoise.bus import messages as m
 from ardoise.bus.blackboard import Bus
@@ -70,6 +72,7 @@ class DeviceBridge:
         self.button_action = button_action
         self.retry_s = retry_s
         self.done = threading.Event()
+        self._ticking = threading.Event()  # the run has started
         self._last_tick = -1
         self._buttons = 0
         self._lock = threading.Lock()
@@ -102,6 +105,7 @@ class DeviceBridge:
             if tick.tick <= self._last_tick:
                 return
             self._last_tick = tick.tick
+        self._ticking.set()
         if tick.stop:
             self.done.set()
             return
@@ -132,6 +136,9 @@ class DeviceBridge:
     def _run_live(self) -> int:
         src: Live = self.source  # type: ignore[assignment]
         self.bus.declare_alive()
+        while not self._ticking.wait(0.5):  # samples before the first tick would go unrecorded
+            if self.done.is_set():
+                return 0
         seq = 0
         while not self.done.is_set():
             try:
@@ -145,7 +152,7 @@ class DeviceBridge:
                 while not self.done.is_set():
                     for sample in src.read(self.name, seq + 1, 0.1):
                         seq = sample.seq
-                        self._publish(sample)
+                        self._publish(msgspec.structs.replace(sample, tick=max(self._last_tick, 0)))
             except ArdoiseError as exc:
                 log.warning("device %s: %s; reconnecting", self.name, exc)
             finally:

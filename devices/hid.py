@@ -229,6 +229,11 @@ class RecordedHid:
         return reports
 
     @property
+    def next_time_s(self) -> float | None:
+        """[s] timestamp of the next report to read (None: no timestamp, or none left)."""
+        return None if self.exhausted else self.reports[self._next].time_s
+
+    @property
     def exhausted(self) -> bool:
         return self._next >= len(self.reports)
 

@@ -1,7 +1,8 @@
 """The recorder process: every message of a run into one MCAP file.
 
 Messages are buffered per tick and written tick by tick in a canonical order
-(tick, topic, payload), so that two runs that published the same messages give
+(tick, then topic, then arrival order within a topic: its one writer's order), so that
+two runs that published the same messages give
 the same sequence in their files whatever the arrival order. A tick is written
 once the next tick has started and every contribution it was due has arrived
 (or, failing that, once it is ``horizon`` ticks old). After each written tick
@@ -177,7 +178,7 @@ class Recorder:
             self._ack()
 
     def _write_tick(self, t: int) -> None:
-        for name, payload in sorted(self._pending.pop(t, [])):
+        for name, payload in sorted(self._pending.pop(t, []), key=_topic):
             self.sink.write(keys.lookup(name), t * self.dt_ns, payload)
         self._ledgers.discard(t)
         self._written_up_to = t
@@ -193,7 +194,7 @@ class Recorder:
             if t > self._written_up_to:
                 self._write_tick(t)
             else:
-                for name, payload in sorted(self._pending.pop(t)):
+                for name, payload in sorted(self._pending.pop(t), key=_topic):
                     self.sink.write(keys.lookup(name), t * self.dt_ns, payload)
         self._ack()
 
@@ -224,3 +225,9 @@ class Recorder:
             self.sink.write(keys.DROPS, drops.tick * self.dt_ns, codec.encode(drops))
         self.sink.close(summary)
         return summary
+
+
+def _topic(item: tuple[str, bytes]) -> str:
+    """Sort key of a tick's messages: by topic, and (the sort being stable) in
+    arrival order within a topic, which is its single writer's order."""
+    return item[0]

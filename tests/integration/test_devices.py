@@ -1,0 +1,153 @@
+"""Device bridges as real processes, fed at their protocol boundary.
+
+    fake spacenavd (UNIX socket, real byte format) ──▶ device bridge ──device/spacemouse/sample──▶ sim ──▶ operator
+    recorded HID reports ──▶ HID bridge ──▶ sim
+    fake Motive (UDP loopback, NatNet 4.1) ──▶ NatNet bridge ──device/mocap/frame──▶ sim
+"""
+
+from __future__ import annotations
+
+import json
+import threading
+from pathlib import Path
+
+import zenoh
+
+from ardoise.bus.session import BusConfig, zenoh_config
+from ardoise.recordings.mcapfile import read
+
+from ..fakes.spacenavd import FakeSpacenavd
+from .conftest import ROOT, cli, start_in_thread, write_launch
+
+
+class TickWatch:
+    """Counts the run's ticks from a zenoh session of the test's own; waits on them with deadlines."""
+
+    def __init__(self, endpoint: str, run_id: str) -> None:
+        self._cond = threading.Condition()
+        self.count = 0
+        self._session = zenoh.open(zenoh_config(BusConfig(connect=[endpoint])))
+        self._sub = self._session.declare_subscriber(f"ardoise/{run_id}/tick", self._on)
+
+    def _on(self, sample: zenoh.Sample) -> None:
+        with self._cond:
+            self.count += 1
+            self._cond.notify_all()
+
+    def wait(self, ticks: int = 1, timeout_s: float = 60) -> None:
+        with self._cond:
+            target = self.count + ticks
+            assert self._cond.wait_for(lambda: self.count >= target, timeout_s), "the run stopped ticking"
+
+    def close(self) -> None:
+        self._sub.undeclare()
+        self._session.close()
+
+
+def test_spacemouse_session_through_spacenavd_is_recorded_and_replays(tmp_path: Path) -> None:
+    """A SpaceMouse session from a fake spacenavd drives the operator, a button pauses it; the recording replays bit-exact."""
+    sock = tmp_path / "spnav.sock"
+    path = write_launch(
+        tmp_path / "sm",
+        f"""
+        run: spacemouse
+        mode: realtime
+        tick_hz: 100
+        max_ticks: 120
+        stop_on_goal: false
+        scene: scene.yaml
+        agents:
+          - {{name: operator, kind: operator, params: {{device: spacemouse}}}}
+        devices:
+          - name: spacemouse
+            kind: spacenav
+            socket: {sock}
+            shaping: {{dead_zone: 0.0, axes: [x, y, z, rx, ry, rz]}}
+            buttons: {{0: "pause:operator"}}
+        """,
+    )
+    rec = tmp_path / "sm.mcap"
+    with FakeSpacenavd(sock, version=1) as daemon:
+        run = start_in_thread(path, tmp_path / "runs", rec)
+        ticks = TickWatch(run.endpoint, run.run_id)
+        ticks.wait(1)
+        daemon.wait_for_clients(1, timeout_s=60)
+        daemon.send_motion(175, 0, -35, 0, 0, 10, 16)
+        ticks.wait(3)
+        for i in range(1, 20):  # a burst: several events within one tick, the latest is latched
+            daemon.send_motion(175 + i, 0, -35, 0, 0, 10, 16)
+        ticks.wait(3)
+        daemon.send_button(0, True)
+        daemon.send_button(0, False)
+        ticks.wait(3)
+        ticks.close()
+        result = run.join()
+    assert result.code == 0, result.failures
+    r = read(rec)
+    samples = [json.loads(x.payload) for x in r.topic("device/spacemouse/sample")]
+    assert len(samples) == 22  # every event, none dropped
+    assert [s["seq"] for s in samples] == list(range(1, 23))
+    assert samples[0]["translation"] == [0.5, 0.0, -0.1]
+    assert samples[-2]["buttons"] == 1 and samples[-1]["buttons"] == 0
+    inputs = [json.loads(x.payload) for x in r.topic("input/spacemouse")]
+    assert inputs and all(i["sample"]["device"] == "spacemouse" for i in inputs)
+    states = [json.loads(x.payload) for x in r.topic("control/state")]
+    assert states[-1]["agents"]["operator"]["paused"] is True
+    requests = [json.loads(x.payload) for x in r.topic("control/request")]
+    assert requests == [{"schema": "ControlRequest/1", "sender": "spacemouse", "agent": "operator", "rate": None, "paused": True, "delta_pos": None, "delta_or": None, "tick": requests[0]["tick"]}]
+    moves = [json.loads(x.payload) for x in r.topic("agent/operator/contribution") if json.loads(x.payload)["deltas"]]
+    assert moves, "the operator never moved the body"
+    latencies = [json.loads(x.payload)["latency_ns"] for x in r.topic("diag/latency/spacemouse")]
+    assert latencies and all(0 <= ns < 10**9 for ns in latencies)
+    v = cli("replay", str(rec), "--verify", "--out", str(tmp_path / "replays"))
+    assert v.returncode == 0, v.stdout + v.stderr
+
+
+def test_missing_spacenavd_is_a_clear_message_and_the_run_goes_on(tmp_path: Path) -> None:
+    """No daemon: the bridge says so plainly and the run completes without the device."""
+    path = write_launch(
+        tmp_path / "nodev",
+        f"""
+        run: nodev
+        max_ticks: 30
+        scene: scene.yaml
+        agents:
+          - {{name: attraction, kind: attraction}}
+          - {{name: operator, kind: operator, params: {{device: spacemouse}}}}
+        devices:
+          - {{name: spacemouse, kind: spacenav, socket: {tmp_path / 'absent.sock'}}}
+        """,
+    )
+    p = cli("launch", str(path), "--out", str(tmp_path / "runs"), "--no-record")
+    assert p.returncode == 0, p.stdout
+    assert f"no spacenavd socket at {tmp_path / 'absent.sock'}" in p.stdout
+    assert "running without device spacemouse" in p.stdout
+    assert "Traceback" not in p.stdout
+    assert "ticks            30" in p.stdout
+
+
+def test_recorded_hid_reports_feed_the_hid_path(tmp_path: Path) -> None:
+    """Recorded HID reports go through the HID bridge onto the bus, decoded and shaped."""
+    reports = ROOT / "tests" / "fakes" / "spacemouse_reports.txt"
+    path = write_launch(
+        tmp_path / "hid",
+        f"""
+        run: hid
+        mode: realtime
+        tick_hz: 100
+        max_ticks: 40
+        stop_on_goal: false
+        scene: scene.yaml
+        agents:
+          - {{name: operator, kind: operator, params: {{device: puck}}}}
+        devices:
+          - {{name: puck, kind: hid, file: {reports}, shaping: {{dead_zone: 0.0}}}}
+        """,
+    )
+    rec = tmp_path / "hid.mcap"
+    p = cli("launch", str(path), "--out", str(tmp_path / "runs"), "--record", str(rec))
+    assert p.returncode == 0, p.stdout
+    samples = [json.loads(x.payload) for x in read(rec).topic("device/puck/sample")]
+    assert len(samples) >= 3
+    assert any(abs(v) > 0.1 for s in samples for v in s["translation"] + s["rotation"])
+    assert any(s["buttons"] for s in samples)
