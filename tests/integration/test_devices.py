@@ -151,3 +151,60 @@ def test_recorded_hid_reports_feed_the_hid_path(tmp_path: Path) -> None:
     assert len(samples) >= 3
     assert any(abs(v) > 0.1 for s in samples for v in s["translation"] + s["rotation"])
     assert any(s["buttons"] for s in samples)
+
+
+def free_udp_port() -> int:
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_live_natnet_stream_is_latched_recorded_and_replays(tmp_path: Path) -> None:
+    """Frames from a fake Motive (NatNet 4.1 on UDP loopback) reach the sim through the bridge; occlusions are kept; the run replays."""
+    from ardoise.devices.natnet import Frame, LabeledMarker, RigidBody
+
+    from ..fakes.natnet_server import FakeMotive
+
+    port = free_udp_port()
+    with FakeMotive() as motive:
+        path = write_launch(
+            tmp_path / "nn",
+            f"""
+            run: natnet
+            mode: realtime
+            tick_hz: 100
+            max_ticks: 80
+            stop_on_goal: false
+            scene: scene.yaml
+            agents:
+              - {{name: attraction, kind: attraction}}
+            devices:
+              - {{name: mocap, kind: natnet, port: {port}, server: "127.0.0.1:{motive.command_port}"}}
+            """,
+        )
+        rec = tmp_path / "nn.mcap"
+        run = start_in_thread(path, tmp_path / "runs", rec)
+        ticks = TickWatch(run.endpoint, run.run_id)
+        ticks.wait(1)
+        motive.wait_connected(timeout_s=60)
+        for i in range(30):
+            markers = tuple(LabeledMarker(id=k, position_m=(0.01 * k, 0.0, 1.0 + 0.001 * i), occluded=(k == 3)) for k in range(50))
+            frame = Frame(frame_number=1000 + i, timestamp_s=10.0 + i / 120, rigid_bodies=(RigidBody(1, (0.1 * i, 0.0, 1.0), (0.0, 0.0, 0.0, 1.0)),), labeled_markers=markers)
+            motive.send_frame(frame)
+            if i % 10 == 9:
+                ticks.wait(1)
+        ticks.wait(3)
+        ticks.close()
+        result = run.join()
+    assert result.code == 0, result.failures
+    r = read(rec)
+    frames = [json.loads(x.payload) for x in r.topic("device/mocap/frame")]
+    assert [f["frame"] for f in frames] == list(range(1000, 1030))
+    assert len(frames[0]["points"]) == 50 and frames[0]["occluded"] == ["m3"]
+    assert frames[5]["points"]["rb1"]["position"] == [0.5, 0.0, 1.0]
+    latched = [json.loads(x.payload) for x in r.topic("input/mocap/frame")]
+    assert latched and latched[-1]["frame"]["frame"] == 1029
+    v = cli("replay", str(rec), "--verify", "--out", str(tmp_path / "replays"))
+    assert v.returncode == 0, v.stdout + v.stderr
