@@ -216,8 +216,8 @@ class Bus:
             self.session.liveliness().declare_subscriber(keys.liveliness_all(self.run), on_sample, history=True)
         )
 
-    def wait_alive(self, names: Iterable[str], deadline_s: float) -> set[str]:
-        """Wait until every process in ``names`` is alive; returns those still missing."""
+    def wait_alive(self, names: Iterable[str], deadline_s: float, cancel: threading.Event | None = None) -> set[str]:
+        """Wait until every process in ``names`` is alive (or ``cancel`` is set); returns those still missing."""
         wanted = set(names)
         up: set[str] = set()
         cond = threading.Condition()
@@ -230,11 +230,11 @@ class Bus:
         self.watch_alive(on_change)
         end = time.monotonic() + deadline_s
         with cond:
-            while not wanted <= up:
+            while not wanted <= up and not (cancel is not None and cancel.is_set()):
                 left = end - time.monotonic()
                 if left <= 0:
                     break
-                cond.wait(left)
+                cond.wait(min(left, 0.1) if cancel is not None else left)
             return wanted - up
 
 

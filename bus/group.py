@@ -64,6 +64,8 @@ class Group:
         self._stopping = False
         self._wake = threading.Event()
         self.failures: list[str] = []
+        self.started = threading.Event()  # set once every child is alive: the run is on
+        self.aborted = False  # a child failed before the run started
         self.lines: list[tuple[str, str]] = []
         self.on_line: Callable[[str, str], None] | None = None
 
@@ -135,6 +137,10 @@ class Group:
                 continue
             if failed:
                 self.failures.append(f"{child.name}: {describe_exit(code)}")
+                if not self.started.is_set() and not self._stopping:
+                    self.say(f"{child.name} failed before the run started: stopping the group")
+                    self.aborted = True
+                    essential_done = True
             if child.essential:
                 essential_done = True
         return essential_done
@@ -153,8 +159,9 @@ class Group:
                 break
             self._wake.wait(0.05)
             self._wake.clear()
-        if stop_requested.is_set():
-            self.say("stopping the group")
+        if stop_requested.is_set() or self.aborted:
+            if stop_requested.is_set():
+                self.say("stopping the group")
             self.stop(first=["sim"])
             return
         end = time.monotonic() + linger_s
@@ -172,9 +179,10 @@ class Group:
                 except ProcessLookupError:
                     pass
 
-    def _wait_exit(self, timeout_s: float) -> None:
+    def _wait_exit(self, timeout_s: float, names: list[str] | None = None) -> None:
+        """Wait until the children ``names`` (default: all) have exited, at most ``timeout_s``."""
         end = time.monotonic() + timeout_s
-        while any(c.popen is not None for c in self.children.values()) and time.monotonic() < end:
+        while any(c.popen is not None for n, c in self.children.items() if names is None or n in names) and time.monotonic() < end:
             self._reap()
             self._wake.wait(0.05)
             self._wake.clear()
@@ -186,7 +194,8 @@ class Group:
             c.next_start = 0.0
         if first:
             self._signal_all(signal.SIGINT, first)
-            self._wait_exit(grace_s)
+            self._wait_exit(grace_s, first)
+            self._wait_exit(1.0)  # the others end by themselves at the sim's stop tick
         for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
             if not any(c.popen is not None for c in self.children.values()):
                 break

@@ -150,6 +150,7 @@ def run(
                 if missing:
                     group.say(f"not alive after 60 s: {', '.join(sorted(missing))}")
                 else:
+                    group.started.set()
                     group.say(f"all {len(names)} processes alive")
 
             threading.Thread(target=report_alive, daemon=True).start()

@@ -183,7 +183,7 @@ class Master:
         self.bus.subscribe(keys.RECORDER_ACK, self._on_ack)
         self.bus.watch_alive(self._on_alive)
         self.bus.declare_alive()
-        return sorted(self.bus.wait_alive(wait_for, deadline_s))
+        return sorted(self.bus.wait_alive(wait_for, deadline_s, cancel=self._stop))
 
     def stop(self, reason: str) -> None:
         """End the run at the next tick boundary (lockstep: at once, at the open tick)."""
@@ -254,7 +254,7 @@ class Master:
         )
         self._due = [] if finished else due_agents(t, self.order, self.control)
         tick = m.Tick(
-            tick=t, sim_time_ns=t * cfg.dt_ns, due=self._due, versions=dict(self.versions),
+            tick=t, sim_time_ns=t * cfg.dt_ns, due=self._due, versions=dict(sorted(self.versions.items())),
             applied=self._applied, late=self._late, stop=finished,
         )
         self._opened_at = self.clock()

@@ -61,7 +61,10 @@ def run(bus_config: BusConfig, launch: launchfile.Launch, schedule: ReplaySchedu
         missing = master.start(wait_for)
         process.settle()
         if missing:
-            log.error("processes not alive after 60 s: %s", ", ".join(missing))
+            if master.aborted:
+                log.error("stopped before the run started (%s); not alive: %s", master.aborted, ", ".join(missing))
+            else:
+                log.error("processes not alive after 60 s: %s", ", ".join(missing))
             return 2
         t0 = time.monotonic()
         outcome = master.run()

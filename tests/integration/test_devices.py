@@ -208,3 +208,92 @@ def test_live_natnet_stream_is_latched_recorded_and_replays(tmp_path: Path) -> N
     assert latched and latched[-1]["frame"]["frame"] == 1029
     v = cli("replay", str(rec), "--verify", "--out", str(tmp_path / "replays"))
     assert v.returncode == 0, v.stdout + v.stderr
+
+
+MOCAP = ROOT.parent / "shared" / "data" / "mocap"
+
+
+def test_c3d_player_gives_one_frame_per_tick_in_lockstep(tmp_path: Path) -> None:
+    """Vicon.c3d through the bridge in lockstep: frame t at tick t, metres, occluded markers listed; the run replays."""
+    import pytest
+
+    if not (MOCAP / "Vicon.c3d").exists():
+        pytest.skip(f"the shared motion-capture files are not at {MOCAP}")
+    path = write_launch(
+        tmp_path / "c3d",
+        f"""
+        run: c3d
+        max_ticks: 40
+        stop_on_goal: false
+        scene: scene.yaml
+        agents:
+          - {{name: attraction, kind: attraction}}
+        devices:
+          - {{name: vicon, kind: c3d, file: {MOCAP / 'Vicon.c3d'}}}
+          - {{name: box, kind: c3d, file: {MOCAP / 'Vicon.c3d'}, mapping: {ROOT / 'devices' / 'mappings' / 'vicon_box.yaml'}}}
+        """,
+    )
+    rec = tmp_path / "c3d.mcap"
+    p = cli("launch", str(path), "--out", str(tmp_path / "runs"), "--record", str(rec), "--quiet")
+    assert p.returncode == 0, p.stdout
+    r = read(rec)
+    frames = [json.loads(x.payload) for x in r.topic("device/vicon/frame")]
+    assert [f["seq"] for f in frames] == list(range(40))
+    assert all(len(f["points"]) + len(f["occluded"]) == 51 for f in frames)
+    first = frames[0]["points"]["boite:gauche_ext"]["position"]
+    assert [round(v, 6) for v in first] == [0.044163, -0.276862, 0.675697]
+    assert frames[1]["device_time_ns"] == 10_000_000  # 100 Hz
+    latched = [json.loads(x.payload) for x in r.topic("input/vicon/frame")]
+    assert [x["tick"] for x in latched] == list(range(1, 41))  # frame t latched at t + 1
+    boxes = [json.loads(x.payload) for x in r.topic("device/box/frame")]
+    assert boxes and set(boxes[0]["points"]) | set(boxes[0]["occluded"]) == {"box", "right_wrist"}
+    v = cli("replay", str(rec), "--verify", "--out", str(tmp_path / "replays"))
+    assert v.returncode == 0, v.stdout + v.stderr
+
+
+def test_bvh_player_maps_joints_to_control_points(tmp_path: Path) -> None:
+    """131_01.bvh with the CMU mapping gives pelvis, head, hands and feet in metres, with orientations."""
+    import pytest
+
+    if not (MOCAP / "131_01.bvh").exists():
+        pytest.skip(f"the shared motion-capture files are not at {MOCAP}")
+    path = write_launch(
+        tmp_path / "bvh",
+        f"""
+        run: bvh
+        max_ticks: 10
+        stop_on_goal: false
+        scene: scene.yaml
+        agents:
+          - {{name: attraction, kind: attraction}}
+        devices:
+          - {{name: actor, kind: bvh, file: {MOCAP / '131_01.bvh'}, mapping: {ROOT / 'devices' / 'mappings' / 'cmu_bvh.yaml'}}}
+        """,
+    )
+    rec = tmp_path / "bvh.mcap"
+    p = cli("launch", str(path), "--out", str(tmp_path / "runs"), "--record", str(rec), "--quiet")
+    assert p.returncode == 0, p.stdout
+    frames = [json.loads(x.payload) for x in read(rec).topic("device/actor/frame")]
+    assert len(frames) == 10
+    pts = frames[0]["points"]
+    assert {"pelvis", "head", "left_hand", "right_hand", "left_foot", "right_foot"} <= set(pts)
+    assert pts["pelvis"]["orientation"] is not None
+    assert 0.5 < pts["head"]["position"][2] - pts["left_foot"]["position"][2] < 2.2  # a person's height, in metres, z up
+
+
+def test_corrupt_mocap_file_is_a_clear_error(tmp_path: Path) -> None:
+    """A truncated C3D makes the bridge fail with a message naming the file, not a traceback; the launcher reports it."""
+    import pytest
+
+    if not (MOCAP / "Vicon.c3d").exists():
+        pytest.skip(f"the shared motion-capture files are not at {MOCAP}")
+    cut = tmp_path / "cut.c3d"
+    cut.write_bytes((MOCAP / "Vicon.c3d").read_bytes()[:3000])
+    path = write_launch(
+        tmp_path / "bad",
+        f"run: bad\nmax_ticks: 5\nscene: scene.yaml\nstall_timeout_s: 2\ndeadline_s: 0.5\nagents:\n  - {{name: attraction, kind: attraction}}\ndevices:\n  - {{name: vicon, kind: c3d, file: {cut}}}\n",
+    )
+    p = cli("launch", str(path), "--out", str(tmp_path / "runs"), "--no-record")
+    assert p.returncode != 0
+    assert f"{cut}" in p.stdout and "Traceback" not in p.stdout
+    assert "vicon failed: exit code 2" in p.stdout
