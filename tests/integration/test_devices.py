@@ -297,3 +297,38 @@ def test_corrupt_mocap_file_is_a_clear_error(tmp_path: Path) -> None:
     assert p.returncode != 0
     assert f"{cut}" in p.stdout and "Traceback" not in p.stdout
     assert "vicon failed: exit code 2" in p.stdout
+
+
+def test_a_recorded_device_stream_fed_back_as_input_reproduces_the_run(tmp_path: Path) -> None:
+    """The operator's device stream of a recording, fed back with kind: recording (one sample per tick), gives the same world."""
+    from .conftest import TRAP
+
+    first = tmp_path / "first.mcap"
+    assert cli("run", "trap", "--max-ticks", "90", "--out", str(tmp_path / "runs"), "--record", str(first), "--quiet").returncode == 0
+    folder = tmp_path / "again"
+    folder.mkdir()
+    (folder / "scene.yaml").write_text((TRAP / "scene.yaml").read_text())
+    text = (TRAP / "launch.yaml").read_text().replace("max_ticks: 1500", "max_ticks: 90")
+    text = text.replace("{name: spacemouse, kind: track, file: operator.csv}", f"{{name: spacemouse, kind: recording, file: {first}, source: spacemouse}}")
+    (folder / "launch.yaml").write_text(text)
+    second = tmp_path / "second.mcap"
+    p = cli("launch", str(folder / "launch.yaml"), "--out", str(tmp_path / "runs"), "--record", str(second), "--quiet")
+    assert p.returncode == 0, p.stdout
+    a, b = read(first), read(second)
+    fed = [json.loads(x.payload) for x in b.topic("device/spacemouse/sample")]
+    orig = [json.loads(x.payload) for x in a.topic("device/spacemouse/sample")]
+    assert [(s["translation"], s["rotation"], s["device_time_ns"]) for s in fed] == [(s["translation"], s["rotation"], s["device_time_ns"]) for s in orig]
+    assert [x.payload for x in b.topic("world/poses")] == [x.payload for x in a.topic("world/poses")]
+
+
+def test_a_missing_device_stream_in_a_recording_is_named(tmp_path: Path) -> None:
+    """Feeding back a device the recording does not have names the streams it does have."""
+    rec = tmp_path / "r.mcap"
+    assert cli("run", "trap", "--max-ticks", "5", "--out", str(tmp_path / "runs"), "--record", str(rec), "--quiet").returncode == 0
+    path = write_launch(
+        tmp_path / "x",
+        f"run: x\nmax_ticks: 5\nscene: scene.yaml\nagents:\n  - {{name: attraction, kind: attraction}}\ndevices:\n  - {{name: puck, kind: recording, file: {rec}, source: nothere}}\n",
+    )
+    p = cli("launch", str(path), "--out", str(tmp_path / "runs"), "--no-record")
+    assert p.returncode != 0
+    assert "no samples of device 'nothere'; device streams in it: device/spacemouse/sample" in p.stdout

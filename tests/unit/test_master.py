@@ -1,0 +1,136 @@
+"""The master agent without a bus: a fake bus answers each tick at once, in an order the test picks.
+
+    Master ──Tick──▶ FakeBus ──contributions (any order)──▶ Master._on_contribution
+"""
+
+from __future__ import annotations
+
+import random
+
+import msgspec
+import pytest
+
+from ardoise.bus import codec, keys
+from ardoise.bus import messages as m
+from ardoise.sim.master import Master, MasterConfig
+from ardoise.sim.world import World
+
+SCENE = m.Scene(
+    tick=0,
+    name="unit",
+    leader="body",
+    bodies=[m.Body(name="body", shape=m.Sphere(radius=0.1), pose=m.Pose((0.0, 0.0, 0.0)), static=False)],
+    target=m.Target(pose=m.Pose((10.0, 0.0, 0.0))),
+)
+
+PUSH = {"a": (0.9, 0.3, 0.0), "b": (3e-7, 1.0, 0.2), "c": (-0.9, 0.2, 1.0)}  # sums that floating point makes order-dependent
+
+
+class FakeBus:
+    """Records what the master publishes; answers each tick with the due agents' contributions."""
+
+    run = "unit"
+    process = "sim"
+    rejections = 0
+
+    class session:  # noqa: N801 - mimics zenoh.Session's one method the Store needs
+        @staticmethod
+        def declare_queryable(*args: object, **kwargs: object) -> None:
+            return None
+
+    def __init__(self, order: str = "forward", seed: int = 0) -> None:
+        self.master: Master | None = None
+        self.order = order
+        self.rng = random.Random(seed)
+        self.published: list[tuple[str, bytes]] = []
+        self.rejected: list[str] = []
+
+    def _publish(self, key: keys.Key, payload: bytes) -> None:
+        self.published.append((key.name, payload))
+        if key is keys.TICK and self.master is not None:
+            tick = codec.decode(keys.TICK, payload)
+            due = list(tick.due)
+            if self.order == "reverse":
+                due.reverse()
+            elif self.order == "shuffle":
+                self.rng.shuffle(due)
+            for agent in due:
+                c = m.Contribution(tick=tick.tick, agent=agent, deltas={"motion/leader": m.Motion(translation=PUSH[agent])})
+                self.master._on_contribution(keys.CONTRIBUTION(agent), c, agent, codec.encode(c))
+
+    def put(self, key: keys.Key, msg: m.Message, express: bool = False) -> bytes:
+        payload = codec.encode(msg)
+        self._publish(key, payload)
+        return payload
+
+    def put_raw(self, key: keys.Key, payload: bytes, express: bool = False) -> None:
+        self._publish(key, payload)
+
+    def reject(self, exc: Exception) -> None:
+        self.rejected.append(str(exc))
+
+
+def run_master(order: str, ticks: int = 30, seed: int = 0, rates: dict[str, int] | None = None) -> FakeBus:
+    rates = rates or {"a": 1, "b": 2, "c": 3}
+    bus = FakeBus(order, seed)
+    cfg = MasterConfig(max_ticks=ticks, agents=[(n, r, False) for n, r in rates.items()], stop_on_goal=False, delta_pos=0.01)
+    master = Master(bus, cfg, World(SCENE))  # type: ignore[arg-type]
+    bus.master = master
+    master.run()
+    return bus
+
+
+def world_bytes(bus: FakeBus) -> list[bytes]:
+    return [p for k, p in bus.published if k in ("world/poses", "tick", "tick/ledger")]
+
+
+def test_application_order_never_depends_on_arrival_order() -> None:
+    """Contributions arriving in reverse or shuffled order give the same ticks, ledgers and poses, byte for byte."""
+    reference = world_bytes(run_master("forward"))
+    assert world_bytes(run_master("reverse")) == reference
+    for seed in range(5):
+        assert world_bytes(run_master("shuffle", seed=seed)) == reference
+
+
+def test_ledger_lists_contributions_in_launch_order() -> None:
+    """Each Tick's ledger follows the launch file's order, whatever the arrival order."""
+    bus = run_master("reverse", ticks=7)
+    ticks = [codec.decode(keys.TICK, p) for k, p in bus.published if k == "tick"]
+    assert [a.agent for a in ticks[1].applied] == ["a", "b", "c"]  # tick 0: all due
+    assert [a.agent for a in ticks[2].applied] == ["a"]  # tick 1: only a (rate 1)
+    assert [a.agent for a in ticks[3].applied] == ["a", "b"]  # tick 2: a and b (rate 2)
+
+
+def test_rates_are_periods_in_ticks() -> None:
+    """An agent with rate λ is due on the ticks t with t % λ == 0."""
+    bus = run_master("forward", ticks=7)
+    due = [codec.decode(keys.TICK, p).due for k, p in bus.published if k == "tick"]
+    assert due[:7] == [["a", "b", "c"], ["a"], ["a", "b"], ["a", "c"], ["a", "b"], ["a"], ["a", "b", "c"]]
+    assert due[7] == []  # the stop tick
+
+
+def test_contributions_are_normalised_by_delta_pos() -> None:
+    """A request of norm > 1 moves the body by exactly Δ_pos."""
+    bus = run_master("forward", ticks=1, rates={"b": 1})  # b asks for a norm of 1.02
+    poses = [codec.decode(keys.POSES, p) for k, p in bus.published if k == "world/poses"]
+    x, y, z = poses[-1].poses["body"].position
+    assert (x * x + y * y + z * z) ** 0.5 == pytest.approx(0.01)
+
+
+def test_foreign_and_stale_inputs_are_rejected() -> None:
+    """A contribution written by someone else, one for an unknown agent, and a device sample out of sequence are rejected."""
+    bus = FakeBus()
+    cfg = MasterConfig(max_ticks=3, agents=[("a", 1, False)], devices=[("dev", False)], stop_on_goal=False)
+    master = Master(bus, cfg, World(SCENE))  # type: ignore[arg-type]
+    c = m.Contribution(tick=0, agent="a")
+    master._on_contribution(keys.CONTRIBUTION("a"), c, "intruder", codec.encode(c))
+    z = m.Contribution(tick=0, agent="z")
+    master._on_contribution(keys.CONTRIBUTION("z"), z, "z", codec.encode(z))
+    s = m.DeviceSample(tick=0, device="dev", seq=5, device_time_ns=0, received_ns=0, translation=(0.0, 0.0, 0.0), rotation=(0.0, 0.0, 0.0))
+    master._on_device(keys.DEVICE("dev"), s, "dev")
+    master._on_device(keys.DEVICE("dev"), msgspec.structs.replace(s, seq=4), "dev")
+    text = " | ".join(bus.rejected)
+    assert "expected a contribution written by a, got agent='a' written by 'intruder'" in text
+    assert "one for agent 'z'" in text
+    assert "expected seq > 5 (strictly increasing), got seq 4" in text
+    assert len(bus.rejected) == 3
