@@ -30,10 +30,12 @@ def settle() -> None:
     """After start-up: move what was imported out of the cyclic GC's way.
 
     Per-tick messages are acyclic and freed by reference counting; freezing the
-    start-up heap keeps the collector's passes short on the tick path.
+    start-up heap and collecting the young generation less often keeps the
+    collector off the tick path (cycles are still collected, later).
     """
     gc.collect()
     gc.freeze()
+    gc.set_threshold(50_000, 50, 100)
 
 
 def read_launch(path: str) -> launchfile.Launch:

@@ -136,3 +136,25 @@ def test_late_contributions_in_realtime_are_recorded_and_replay(tmp_path: Path) 
     assert r.topic("diag/late")
     v = cli("replay", str(rec), "--verify", "--out", str(tmp_path / "replays"))
     assert v.returncode == 0, v.stdout + v.stderr
+
+
+def test_control_command_line_changes_a_live_run(tmp_path: Path) -> None:
+    """`ardoise control` pauses an agent and retunes Δ in a running run; the change is recorded."""
+    text = (TRAP / "launch.yaml").read_text().replace("mode: lockstep", "mode: realtime").replace("max_ticks: 1500", "max_ticks: 200")
+    folder = tmp_path / "cli"
+    folder.mkdir()
+    for name in ("scene.yaml", "operator.csv"):
+        (folder / name).write_text((TRAP / name).read_text())
+    (folder / "launch.yaml").write_text(text)
+    rec = tmp_path / "cli.mcap"
+    run = start_in_thread(folder / "launch.yaml", tmp_path / "runs", rec)
+    ticked = threading.Event()
+    with zenoh.open(zenoh_config(BusConfig(connect=[run.endpoint]))) as s:
+        sub = s.declare_subscriber(f"ardoise/{run.run_id}/tick", lambda sample: ticked.set())
+        assert ticked.wait(60)
+        sub.undeclare()
+    p = cli("control", "--run", run.run_id, "--connect", run.endpoint, "--agent", "repulsion", "--pause", "--delta-pos", "0.015")
+    assert p.returncode == 0, p.stderr
+    assert run.join().code == 0
+    last = json.loads(read(rec).topic("control/state")[-1].payload)
+    assert last["agents"]["repulsion"]["paused"] is True and last["delta_pos"] == 0.015
