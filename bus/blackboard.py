@@ -99,12 +99,12 @@ class Bus:
         self.publisher(key, express).put(payload, attachment=self._attachment)
 
     # -- reading ------------------------------------------------------------------------
-    def subscribe(self, what: Key | KeyFamily, handler: Handler, raw: bool = False, with_payload: bool = False) -> None:
+    def subscribe(self, what: Key | KeyFamily, handler: Handler, with_payload: bool = False) -> None:
         """Call ``handler(key, message, writer)`` for each valid message on ``what``.
 
-        With ``raw`` the handler gets the payload bytes undecoded; with
-        ``with_payload`` it gets them as a fourth argument. Payloads that do not
-        decode are rejected (see :meth:`reject`), never passed on.
+        With ``with_payload`` the handler also gets the payload bytes, as a fourth
+        argument. Payloads that do not decode are rejected (see :meth:`reject`),
+        never passed on.
         """
         expr = what.expr(self.run) if isinstance(what, Key) else what.wildcard(self.run)
         head = f"{keys.PREFIX}/{self.run}/"
@@ -116,9 +116,6 @@ class Bus:
             key = what if isinstance(what, Key) else what(what.owner(name) or "_")
             payload = sample.payload.to_bytes()
             writer = _writer_of(sample)
-            if raw:
-                handler(key, payload, writer)
-                return
             try:
                 msg = codec.decode(key, payload, writer)
             except DecodeError as exc:

@@ -27,7 +27,7 @@ import datetime as _dt
 import os
 import secrets
 from pathlib import Path
-from typing import Any, Literal
+from typing import Literal
 
 import msgspec
 
@@ -204,7 +204,3 @@ def device_lockstep(spec: LaunchSpec, d: DeviceEntry) -> bool:
     if d.kind not in PLAYERS:
         return False
     return d.lockstep if d.lockstep is not None else spec.mode == "lockstep"
-
-
-def agent_params(entry: AgentEntry) -> dict[str, Any]:
-    return dict(entry.params)

@@ -30,12 +30,6 @@ class BusConfig(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     multicast: bool = False  # multicast scouting; off: endpoints are explicit
     config_file: str | None = None  # a zenoh JSON5 file applied before the fields above
 
-    def with_connect(self, endpoints: list[str]) -> "BusConfig":
-        return msgspec.structs.replace(self, connect=list(endpoints))
-
-    def with_listen(self, endpoints: list[str]) -> "BusConfig":
-        return msgspec.structs.replace(self, listen=list(endpoints))
-
     def to_args(self) -> list[str]:
         """Command-line flags that reproduce this configuration in a child process."""
         args = ["--mode", self.mode]

@@ -9,7 +9,6 @@ from ardoise.devices.sources import button_actions, source_for
 
 def main(argv: list[str] | None = None) -> int:
     import logging
-    import sys
 
     from ardoise.bus import launch as launchfile
     from ardoise.bus import process

@@ -14,7 +14,6 @@ Layout of a recording:
 from __future__ import annotations
 
 import json
-from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import IO
@@ -154,7 +153,3 @@ def _read_stream(p: Path) -> Recording:
     if RUN_METADATA not in meta:
         raise RecordingError(f"{p}: not a readable ardoise recording (no {RUN_METADATA} metadata)")
     return Recording(p, meta[RUN_METADATA], meta.get(SUMMARY_METADATA, {}), records, False)
-
-
-def iter_topic(rec: Recording, topic: str) -> Iterator[Record]:
-    return (r for r in rec.records if r.topic == topic)

@@ -15,7 +15,6 @@ from pathlib import Path
 
 from ardoise.recordings.mcapfile import read
 
-from .conftest import TRAP
 
 
 def _gone(pid: int) -> bool:

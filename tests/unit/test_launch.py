@@ -68,7 +68,7 @@ def test_valid_launch_file_loads(folder: Path) -> None:
     assert result.run_id == "ball-1"
     assert result.spec.tick_hz == 50.0
     assert [(a.name, a.kind, a.rate) for a in result.spec.agents] == [("repulsion", "repulsion", 1), ("attraction", "attraction", 3)]
-    assert launch.agent_params(result.spec.agents[1]) == {"gain": 0.5}
+    assert dict(result.spec.agents[1].params) == {"gain": 0.5}
     assert result.text == LAUNCH
     assert result.source == str(path.resolve()) and result.base_dir == str(folder.resolve())
 

@@ -261,7 +261,6 @@ def test_empty_barrier_is_complete() -> None:
 
 def test_barrier_arrivals_from_many_threads_complete_it_once() -> None:
     """Concurrent arrivals: exactly one thread sees the completion."""
-    import threading
 
     barrier = Barrier()
     items = [f"agent{i}@7" for i in range(64)]
