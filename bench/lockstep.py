@@ -26,7 +26,9 @@ from pathlib import Path
 
 import zenoh
 
+from ardoise.bus import codec, keys
 from ardoise.bus import launch as launchfile
+from ardoise.bus import messages as m
 from ardoise.bus import launcher
 from ardoise.bus.session import BusConfig, free_port, zenoh_config
 
@@ -35,9 +37,14 @@ REPLIER = textwrap.dedent(
     import sys, threading, zenoh
     sys.path.insert(0, {src!r})
     from ardoise.bus.session import BusConfig, zenoh_config
-    i, endpoint = int(sys.argv[1]), sys.argv[2]
+    from ardoise.bus import codec, keys
+    from ardoise.agents.base import Snapshot
+    from ardoise.agents.runner import compute
+    from ardoise.agents.simple import Idle
+    i, endpoint, work = int(sys.argv[1]), sys.argv[2], sys.argv[3] == "1"
     conf = zenoh_config(BusConfig(connect=[endpoint]))
     done = threading.Event()
+    agent, name = Idle(), f"a{{i}}"
     with zenoh.open(conf) as s:
         pub = s.declare_publisher(f"raw/reply/{{i}}", express=True)
         def on_tick(sample):
@@ -45,7 +52,11 @@ REPLIER = textwrap.dedent(
             if b == b"stop":
                 done.set()
                 return
-            pub.put(b)
+            if work:  # what any validating agent does: decode the tick, step, encode
+                tick = codec.decode(keys.TICK, b)
+                pub.put(codec.encode(compute(agent, name, Snapshot(tick.tick, {{}}))), attachment=b"a")
+            else:
+                pub.put(b)
         sub = s.declare_subscriber("raw/tick", on_tick)
         token = s.liveliness().declare_token(f"raw/alive/{{i}}")
         done.wait()
@@ -53,7 +64,10 @@ REPLIER = textwrap.dedent(
 )
 
 
-def raw_lockstep(n: int, ticks: int) -> float:
+def raw_lockstep(n: int, ticks: int, work: bool = False) -> float:
+    """Plain zenoh lockstep; with ``work``, each side also does ardoise's codec work per message
+    (the master encodes a Tick and decodes each reply, each replier decodes the tick, steps an
+    idle agent and encodes its contribution): the floor of any validating Python protocol."""
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     conf = zenoh_config(BusConfig(listen=[endpoint]))
     src = str(Path(__file__).resolve().parents[1])
@@ -63,6 +77,8 @@ def raw_lockstep(n: int, ticks: int) -> float:
         count = [0]
 
         def on_reply(sample: zenoh.Sample) -> None:
+            if work:
+                codec.decode(keys.CONTRIBUTION("a"), sample.payload.to_bytes())
             with lock:
                 count[0] += 1
                 if count[0] == n:
@@ -78,22 +94,29 @@ def raw_lockstep(n: int, ticks: int) -> float:
                 cond.notify_all()
 
         lsub = s.liveliness().declare_subscriber("raw/alive/*", on_alive, history=True)
-        procs = [subprocess.Popen([sys.executable, "-c", REPLIER.format(src=src), str(i), endpoint]) for i in range(n)]
+        procs = [subprocess.Popen([sys.executable, "-c", REPLIER.format(src=src), str(i), endpoint, "1" if work else "0"]) for i in range(n)]
         with cond:
             cond.wait_for(lambda: len(alive) == n, timeout=60)
         pub = s.declare_publisher("raw/tick", express=True)
         # the replies' subscriptions are known once the liveliness tokens are: warm up a little
-        for _ in range(20):
+        def payload(t: int) -> bytes:
+            if not work:
+                return t.to_bytes(4, "little")
+            due = [f"a{i}" for i in range(n)]
+            versions = {"control/state": 0, "world/collision": 0, "world/poses": 0, "world/scene": 0}
+            return codec.encode(m.Tick(tick=t, sim_time_ns=t * 10_000_000, due=due, versions=versions, applied=[m.Applied(a, t - 1) for a in due]))
+
+        for w in range(20):
             got.clear()
             count[0] = 0
-            pub.put(b"warm")
+            pub.put(payload(w))
             got.wait(5)
         t0 = time.perf_counter()
         for t in range(ticks):
             got.clear()
             with lock:
                 count[0] = 0
-            pub.put(t.to_bytes(4, "little"))
+            pub.put(payload(t))
             if not got.wait(10):
                 raise RuntimeError(f"raw lockstep: tick {t} got {count[0]}/{n} replies")
         elapsed = time.perf_counter() - t0
@@ -140,15 +163,18 @@ def main(argv: list[str] | None = None) -> int:
     out = Path(args.out or tempfile.mkdtemp(prefix="ardoise-bench-runs-"))
     rows = []
     print(f"lockstep ticks/s, {args.ticks} ticks, best of {args.repeat}; ratio = ardoise / raw (same run)")
-    print(f"{'N':>3} {'raw':>9} {'ardoise':>9} {'ratio':>6} {'ardoise+rec':>12} {'ratio':>6}")
+    print("raw+codec: the raw lockstep doing ardoise's codec work per message (decode, step, encode), for reference")
+    print(f"{'N':>3} {'raw':>9} {'raw+codec':>10} {'ratio':>6} {'ardoise':>9} {'ratio':>6} {'ardoise+rec':>12} {'ratio':>6}")
     for n in args.agents:
-        raw = plain = rec = 0.0
-        for _ in range(args.repeat):  # interleave so that machine noise hits all three alike
+        raw = codec_floor = plain = rec = 0.0
+        for _ in range(args.repeat):  # interleave so that machine noise hits all of them alike
             raw = max(raw, raw_lockstep(n, args.ticks))
+            codec_floor = max(codec_floor, raw_lockstep(n, args.ticks, work=True))
             plain = max(plain, ardoise_lockstep(n, args.ticks, False, out))
             rec = max(rec, ardoise_lockstep(n, args.ticks, True, out))
-        rows.append({"agents": n, "raw": raw, "ardoise": plain, "ardoise_recording": rec, "ratio": plain / raw, "ratio_recording": rec / raw})
-        print(f"{n:>3} {raw:>9.0f} {plain:>9.0f} {plain / raw:>6.2f} {rec:>12.0f} {rec / raw:>6.2f}", flush=True)
+        rows.append({"agents": n, "raw": raw, "raw_codec": codec_floor, "ardoise": plain, "ardoise_recording": rec,
+                     "ratio_codec": codec_floor / raw, "ratio": plain / raw, "ratio_recording": rec / raw})
+        print(f"{n:>3} {raw:>9.0f} {codec_floor:>10.0f} {codec_floor / raw:>6.2f} {plain:>9.0f} {plain / raw:>6.2f} {rec:>12.0f} {rec / raw:>6.2f}", flush=True)
     print(json.dumps(rows))
     return 0
 
