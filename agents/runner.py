@@ -39,7 +39,8 @@ def compute(agent: Agent, name: str, snapshot: Snapshot) -> m.Contribution:
         contribution = agent.step(snapshot)
         if not isinstance(contribution, Contribution):
             raise TypeError(f"step must return a Contribution, got {type(contribution).__name__}")
-        contribution.check(name, tuple(agent.writes))
+        if contribution:
+            contribution.check(name, tuple(agent.writes))
         return contribution.to_message(name, snapshot.tick)
     except Exception as exc:  # an agent's bug must not take the run down
         text = f"{type(exc).__name__}: {exc}"

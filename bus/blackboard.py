@@ -106,18 +106,20 @@ class Bus:
         argument. Payloads that do not decode are rejected (see :meth:`reject`),
         never passed on.
         """
-        expr = what.expr(self.run) if isinstance(what, Key) else what.wildcard(self.run)
-        head = f"{keys.PREFIX}/{self.run}/"
+        single = isinstance(what, Key)
+        expr = what.expr(self.run) if single else what.wildcard(self.run)
+        n = len(f"{keys.PREFIX}/{self.run}/")
+        put = zenoh.SampleKind.PUT
+        decode = codec.decode
 
         def on_sample(sample: zenoh.Sample) -> None:
-            if sample.kind != zenoh.SampleKind.PUT:
+            if sample.kind != put:
                 return
-            name = str(sample.key_expr)[len(head) :]
-            key = what if isinstance(what, Key) else what(what.owner(name) or "_")
+            key = what if single else what(what.owner(str(sample.key_expr)[n:]) or "_")
             payload = sample.payload.to_bytes()
             writer = _writer_of(sample)
             try:
-                msg = codec.decode(key, payload, writer)
+                msg = decode(key, payload, writer)
             except DecodeError as exc:
                 self.reject(exc)
                 return

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 import threading
-from collections.abc import Iterable, Sequence
+from collections.abc import Hashable, Iterable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -87,7 +87,7 @@ def apply_request(control: m.ControlState, req: m.ControlRequest, tick: int) -> 
 class Barrier:
     """What the master still waits for at the current tick.
 
-    Items are strings (``<agent>@<tick>`` or ``device:<name>@<tick>``);
+    Items are hashable, e.g. ``(agent, tick)`` or ``("device:<name>", tick)``;
     :meth:`arrive` may be called from any thread and says whether that arrival
     completed the set, so that the thread which completes it can go on at once.
     """
@@ -96,11 +96,11 @@ class Barrier:
         self._lock = threading.Lock()
         self._waiting: set[str] = set()
 
-    def arm(self, items: Iterable[str]) -> None:
+    def arm(self, items: Iterable[Hashable]) -> None:
         with self._lock:
             self._waiting = set(items)
 
-    def arrive(self, item: str) -> bool:
+    def arrive(self, item: Hashable) -> bool:
         """Mark ``item`` in; True if the set is now complete because of it."""
         with self._lock:
             if item in self._waiting:
@@ -113,7 +113,7 @@ class Barrier:
             return not self._waiting
 
     @property
-    def waiting(self) -> list[str]:
+    def waiting(self) -> list:
         with self._lock:
             return sorted(self._waiting)
 

@@ -19,6 +19,8 @@ import logging
 import threading
 from collections import defaultdict, deque
 
+import msgspec
+
 from ardoise.bus import codec, keys
 from ardoise.bus import messages as m
 from ardoise.bus.blackboard import Bus
@@ -27,6 +29,7 @@ from ardoise.recordings.mcapfile import McapSink
 
 log = logging.getLogger(__name__)
 
+SIM = "sim"  # the one writer of the deterministic keys (contributions come through its ledger)
 ACK_EVERY = 8
 POLL_S = 0.002  # lockstep: how often the writer drains the bus [s]
 
@@ -117,6 +120,10 @@ class Recorder:
         except DecodeError as exc:
             self._record_rejection(name, writer, exc.expected, exc.got)
             return
+        if key.deterministic and writer != SIM:
+            # the shared state has one writer; anything else would make the run unreplayable
+            self._record_rejection(name, writer, f"a message written by {SIM} (the only writer of {name})", f"one written by {writer}")
+            return
         if isinstance(msg, m.Ledger):
             self._unpack(msg, writer)
             return
@@ -144,11 +151,16 @@ class Recorder:
         """File each applied contribution, byte for byte, under its agent's channel."""
         for raw in ledger.contributions:
             payload = bytes(raw)
-            try:
-                c = codec.decode(keys.CONTRIBUTION("_"), payload, writer)
-            except DecodeError as exc:
-                self._record_rejection(keys.LEDGER.name, writer, exc.expected, exc.got)
-                continue
+            try:  # the master decoded and checked these bytes already: read the head only
+                if not payload.startswith(_CONTRIBUTION_PREFIX):
+                    raise msgspec.DecodeError("not our encoder's Contribution")
+                c = _contribution_head.decode(payload)
+            except msgspec.DecodeError:
+                try:  # the slow path, for the precise reason
+                    c = codec.decode(keys.CONTRIBUTION("_"), payload, writer)
+                except DecodeError as exc:
+                    self._record_rejection(keys.LEDGER.name, writer, exc.expected, exc.got)
+                    continue
             key = keys.CONTRIBUTION(c.agent)
             if c.tick <= self._written_up_to:
                 self.sink.write(key, c.tick * self.dt_ns, payload)
@@ -231,3 +243,12 @@ def _topic(item: tuple[str, bytes]) -> str:
     """Sort key of a tick's messages: by topic, and (the sort being stable) in
     arrival order within a topic, which is its single writer's order."""
     return item[0]
+
+
+class _ContributionHead(msgspec.Struct):
+    agent: str
+    tick: int
+
+
+_contribution_head = msgspec.json.Decoder(_ContributionHead)
+_CONTRIBUTION_PREFIX = b'{"schema":"' + codec.schema_tag(m.Contribution).encode() + b'"'

@@ -79,6 +79,8 @@ class Master:
             agents={name: m.AgentControl(rate=rate, paused=paused) for name, rate, paused in config.agents},
         )
         self.versions: dict[str, int] = {}
+        self._versions_cache: dict[str, int] | None = None
+        self._wanted_now: list[tuple[int, str]] = []
         self._last_payload: dict[str, bytes] = {}
         self._lock = threading.Lock()
         self._inbox: dict[tuple[int, str], m.Contribution] = {}
@@ -125,7 +127,7 @@ class Master:
                 return  # a duplicate
             self._inbox[slot] = msg
             self._payloads[slot] = payload
-        if self.barrier.arrive(f"{owner}@{msg.tick}"):
+        if self.barrier.arrive((owner, msg.tick)):
             self._on_progress()
 
     def _on_request(self, key: keys.Key, msg: m.ControlRequest, writer: str) -> None:
@@ -144,7 +146,7 @@ class Master:
                 return
             self._samples[device] = msg
             self._since_latch[device] = self._since_latch.get(device, 0) + 1
-        if self.barrier.arrive(f"device:{device}@{msg.tick}"):
+        if self.barrier.arrive((f"device:{device}", msg.tick)):
             self._on_progress()
 
     def _on_ack(self, key: keys.Key, msg: m.RecorderAck, writer: str) -> None:
@@ -172,6 +174,7 @@ class Master:
         self.bus.put_raw(key, payload, express=True)
         self.store.remember(key, payload)
         self.versions[key.name] = self._tick
+        self._versions_cache = None
 
     # -- the loop -------------------------------------------------------------------------------
     def start(self, wait_for: list[str], deadline_s: float = 60.0) -> list[str]:
@@ -254,7 +257,7 @@ class Master:
         )
         self._due = [] if finished else due_agents(t, self.order, self.control)
         tick = m.Tick(
-            tick=t, sim_time_ns=t * cfg.dt_ns, due=self._due, versions=dict(sorted(self.versions.items())),
+            tick=t, sim_time_ns=t * cfg.dt_ns, due=self._due, versions=self._sorted_versions(),
             applied=self._applied, late=self._late, stop=finished,
         )
         self._opened_at = self.clock()
@@ -269,6 +272,12 @@ class Master:
         self.world.apply(combine(got, self.control))
         self._applied, self._late = applied, late
 
+    def _sorted_versions(self) -> dict[str, int]:
+        """The versions, sorted by key (so their order never depends on publication order)."""
+        if self._versions_cache is None:
+            self._versions_cache = dict(sorted(self.versions.items()))
+        return self._versions_cache
+
     def _wanted(self, t: int) -> list[tuple[int, str]]:
         """(tick, agent) of the contributions the step after t needs, in application order."""
         if self.schedule is not None:
@@ -276,13 +285,16 @@ class Master:
         return [(t, name) for name in self._due]
 
     def _arm(self, t: int) -> None:
-        items = [f"{agent}@{tick}" for tick, agent in self._wanted(t)]
+        """Arm the barrier of tick t: items are (agent, tick) and ("device:<name>", tick)."""
+        wanted = self._wanted(t)
+        self._wanted_now = wanted
+        items = [(agent, tick) for tick, agent in wanted]
         if self.schedule is None:
-            items += [f"device:{d}@{t}" for d, lockstep in self.config.devices if lockstep]
+            items += [(f"device:{d}", t) for d, lockstep in self.config.devices if lockstep]
         self.barrier.arm(items)
         with self._lock:
-            present = [f"{agent}@{tick}" for tick, agent in self._wanted(t) if (tick, agent) in self._inbox]
-            present += [f"device:{d}@{t}" for d, s in self._samples.items() if s.tick == t]
+            present = [(agent, tick) for tick, agent in wanted if (tick, agent) in self._inbox]
+            present += [(f"device:{d}", t) for d, s in self._samples.items() if s.tick == t]
         for item in present:
             self.barrier.arrive(item)
 
@@ -297,8 +309,7 @@ class Master:
                         return
                     t = self._open
                     with self._lock:
-                        wanted = self._wanted(t)
-                        got = [self._inbox.pop(slot) for slot in wanted if slot in self._inbox]
+                        got = [self._inbox.pop(slot) for slot in self._wanted_now if slot in self._inbox]
                     late = list(self.schedule.late.get(t, [])) if self.schedule is not None else []
                     self._close_tick(t, got, [m.Applied(c.agent, c.tick) for c in got], late)
                     self._open = None
@@ -336,7 +347,7 @@ class Master:
                 if waited < cfg.deadline_s:
                     continue
                 t = self._tick
-                waiting = [w.rpartition("@")[0] for w in self.barrier.waiting] or ["recorder (back-pressure)"]
+                waiting = [name for name, _tick in self.barrier.waiting] or ["recorder (back-pressure)"]
                 with self._lock:
                     lost = [w for w in waiting if w in self.order and w not in self._alive]
             label = "replay tick" if self.schedule is not None else "tick"

@@ -412,3 +412,16 @@ def test_lockstep_recorder_never_drops(tmp_path: Path) -> None:
     summary = rec.close()
     assert summary["dropped_total"] == "0"
     assert len(read(tmp_path / "ls.mcap").topic("world/poses")) == 10
+
+
+def test_shared_state_from_another_writer_is_a_rejection(tmp_path: Path) -> None:
+    """A well-formed world/poses written by anyone but the sim is recorded as a rejection, never on the channel."""
+    rec = Recorder(FakeBus(), McapSink(tmp_path / "w.mcap", {"run_id": "unit"}), dt_ns=DT_NS)
+    rec._handle(*item(keys.POSES, m.Poses(tick=0, poses={}), writer="intruder"))
+    rec._handle(*item(keys.TICK, m.Tick(tick=0, sim_time_ns=0, due=[], versions={}, stop=True)))
+    rec._handle(*item(keys.OUTCOME, m.Outcome(tick=0, reached=False, ticks=0, path_length_m=0.0, min_clearance_m=0.0, max_penetration_m=0.0, final_distance_m=0.0)))
+    rec.close()
+    r = read(tmp_path / "w.mcap")
+    assert r.topic("world/poses") == []
+    rej = [json.loads(x.payload) for x in r.topic("diag/rejected/recorder")]
+    assert rej[0]["writer"] == "intruder" and "a message written by sim" in rej[0]["expected"]
