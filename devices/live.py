@@ -123,7 +123,7 @@ class NatNetLive:
         self._rx = None
 
     def open(self) -> None:
-        from ardoise.devices.natnet import NatNetReceiver
+        from ardoise.devices.natnet_receiver import NatNetReceiver
 
         server = None
         if self.server:

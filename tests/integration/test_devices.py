@@ -53,7 +53,7 @@ def test_spacemouse_session_through_spacenavd_is_recorded_and_replays(tmp_path: 
         run: spacemouse
         mode: realtime
         tick_hz: 100
-        max_ticks: 120
+        max_ticks: 100000
         stop_on_goal: false
         scene: scene.yaml
         agents:
@@ -81,8 +81,9 @@ def test_spacemouse_session_through_spacenavd_is_recorded_and_replays(tmp_path: 
         daemon.send_button(0, False)
         ticks.wait(3)
         ticks.close()
+        run.stop.set()
         result = run.join()
-    assert result.code == 0, result.failures
+    assert result.code in (0, 130), result.failures
     r = read(rec)
     samples = [json.loads(x.payload) for x in r.topic("device/spacemouse/sample")]
     assert len(samples) == 22  # every event, none dropped
@@ -175,7 +176,7 @@ def test_live_natnet_stream_is_latched_recorded_and_replays(tmp_path: Path) -> N
             run: natnet
             mode: realtime
             tick_hz: 100
-            max_ticks: 80
+            max_ticks: 100000
             stop_on_goal: false
             scene: scene.yaml
             agents:
@@ -197,8 +198,9 @@ def test_live_natnet_stream_is_latched_recorded_and_replays(tmp_path: Path) -> N
                 ticks.wait(1)
         ticks.wait(3)
         ticks.close()
+        run.stop.set()  # the run goes on until the test has sent everything, however loaded the machine
         result = run.join()
-    assert result.code == 0, result.failures
+    assert result.code in (0, 130), result.failures
     r = read(rec)
     frames = [json.loads(x.payload) for x in r.topic("device/mocap/frame")]
     assert [f["frame"] for f in frames] == list(range(1000, 1030))

@@ -15,6 +15,7 @@ from collections.abc import Iterator
 
 import pytest
 
+from ardoise.devices.natnet_receiver import NatNetReceiver
 from ardoise.devices.natnet import (
     NAT_CONNECT,
     NAT_FRAMEOFDATA,
@@ -22,7 +23,6 @@ from ardoise.devices.natnet import (
     Frame,
     LabeledMarker,
     NatNetError,
-    NatNetReceiver,
     RigidBody,
     ServerInfo,
     Skeleton,
