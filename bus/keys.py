@@ -80,6 +80,7 @@ class KeyFamily(Generic[M]):
 SCENE = Key("world/scene", m.Scene, blackboard=True)
 POSES = Key("world/poses", m.Poses, blackboard=True)
 COLLISION = Key("world/collision", m.Collision, blackboard=True)
+JOINTS = Key("world/joints", m.Joints, blackboard=True)
 CONTROL = Key("control/state", m.ControlState, blackboard=True)
 INPUT = KeyFamily("input/{}", m.Input, blackboard=True)
 MOCAP_INPUT = KeyFamily("input/{}/frame", m.MocapInput, blackboard=True)
@@ -87,6 +88,7 @@ MOCAP_INPUT = KeyFamily("input/{}/frame", m.MocapInput, blackboard=True)
 # --- what agents write: motions of bodies, inside their contributions ---
 LEADER_MOTION = Key("motion/leader", m.Motion)
 MOTION = KeyFamily("motion/{}", m.Motion)
+JOINT_MOTION = KeyFamily("joints/{}", m.JointMotion)
 
 # --- the tick protocol ---
 TICK = Key("tick", m.Tick)
@@ -109,8 +111,8 @@ DROPS = Key("diag/drops", m.Drops, deterministic=False)
 LATENCY = KeyFamily("diag/latency/{}", m.Latency, deterministic=False)
 LOG = KeyFamily("diag/log/{}", m.LogLine, deterministic=False)
 
-KEYS: tuple[Key, ...] = (LEADER_MOTION, SCENE, POSES, COLLISION, CONTROL, TICK, OUTCOME, LEDGER, CONTROL_REQUEST, RECORDER_ACK, STALL, LATE, DROPS)
-FAMILIES: tuple[KeyFamily, ...] = (MOTION, INPUT, MOCAP_INPUT, CONTRIBUTION, DEVICE, MOCAP, AGENT_INFO, REJECTED, LATENCY, LOG)
+KEYS: tuple[Key, ...] = (LEADER_MOTION, SCENE, POSES, COLLISION, JOINTS, CONTROL, TICK, OUTCOME, LEDGER, CONTROL_REQUEST, RECORDER_ACK, STALL, LATE, DROPS)
+FAMILIES: tuple[KeyFamily, ...] = (MOTION, JOINT_MOTION, INPUT, MOCAP_INPUT, CONTRIBUTION, DEVICE, MOCAP, AGENT_INFO, REJECTED, LATENCY, LOG)
 
 
 def lookup(name: str) -> Key:
@@ -148,7 +150,7 @@ def recorded_exprs(run: str) -> list[str]:
     """What the recorder subscribes to: everything but agents' contributions,
     which it gets, exactly as applied, from the master's ledger."""
     exprs = [k.expr(run) for k in KEYS if k not in (LEADER_MOTION, RECORDER_ACK)]
-    exprs += [f.wildcard(run) for f in FAMILIES if f not in (CONTRIBUTION, MOTION)]
+    exprs += [f.wildcard(run) for f in FAMILIES if f not in (CONTRIBUTION, MOTION, JOINT_MOTION)]
     return exprs
 
 

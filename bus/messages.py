@@ -66,7 +66,15 @@ class Mesh(msgspec.Struct, frozen=True, tag="mesh", forbid_unknown_fields=True):
     source: str = ""  # the file it came from, for people
 
 
-Shape = Box | Cylinder | Sphere | Mesh
+class Articulated(msgspec.Struct, frozen=True, tag="articulated", forbid_unknown_fields=True):
+    """A kinematic chain from a model every process builds the same way (``sim/models.py``):
+    ``manikin`` (the virtual human) or ``mobile_manipulator`` (a UR5 on a mobile base).
+    The body's pose is where its planar base starts; its collision skin is the model's."""
+
+    model: str
+
+
+Shape = Box | Cylinder | Sphere | Mesh | Articulated
 
 
 class Body(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
@@ -102,6 +110,16 @@ class Poses(Message, frozen=True, tag="Poses/1"):
     poses: dict[str, Pose]
 
 
+class Joints(Message, frozen=True, tag="Joints/1"):
+    """Joint positions of every articulated body at ``tick``, in its model's joint order [rad or m]."""
+
+    positions: dict[str, list[float]]
+
+    def __post_init__(self) -> None:
+        for body, q in self.positions.items():
+            _finite(f"positions[{body}]", tuple(q))
+
+
 class Collision(Message, frozen=True, tag="Collision/1"):
     """Collision status of the leading body against the rest of the scene at ``tick``."""
 
@@ -131,7 +149,20 @@ class Motion(msgspec.Struct, frozen=True, tag="motion", forbid_unknown_fields=Tr
         _finite("rotation", self.rotation)
 
 
-Delta = Motion  # later: a union with joint-space deltas
+class JointMotion(msgspec.Struct, frozen=True, tag="joints", forbid_unknown_fields=True):
+    """Normalised joint displacement requests of an articulated body, by joint name.
+
+    The vector of requests is clipped to norm 1 and scaled by Δ_or [rad] (the
+    paper's head and wrist contributions); written to ``joints/<body>``.
+    """
+
+    deltas: dict[str, float]
+
+    def __post_init__(self) -> None:
+        _finite("deltas", tuple(self.deltas.values()))
+
+
+Delta = Motion | JointMotion
 
 
 class Contribution(Message, frozen=True, tag="Contribution/1"):

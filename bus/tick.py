@@ -49,11 +49,30 @@ class Displacement:
     rotation: np.ndarray
 
 
-def combine(contributions: Iterable[m.Contribution], control: m.ControlState) -> dict[str, Displacement]:
+@dataclass(frozen=True)
+class JointDisplacement:
+    """Absolute joint displacements of one articulated body, by joint name [rad]."""
+
+    deltas: dict[str, float]
+
+
+def _clipped_joints(delta: m.JointMotion, scale: float) -> dict[str, float]:
+    names = sorted(delta.deltas)
+    v = clip_norm([delta.deltas[n] for n in names]) * scale
+    return {n: float(x) for n, x in zip(names, v)}
+
+
+def combine(contributions: Iterable[m.Contribution], control: m.ControlState) -> dict[str, Displacement | JointDisplacement]:
     """Sum the normalised requests of ``contributions``, in the order given, per written key."""
     acc: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    joints: dict[str, dict[str, float]] = {}
     for c in contributions:
         for key, delta in c.deltas.items():
+            if isinstance(delta, m.JointMotion):
+                into = joints.setdefault(key, {})
+                for name, d in _clipped_joints(delta, control.delta_or).items():
+                    into[name] = into.get(name, 0.0) + d
+                continue
             t = clip_norm(delta.translation) * control.delta_pos
             r = clip_norm(delta.rotation) * control.delta_or
             if key in acc:
@@ -61,7 +80,9 @@ def combine(contributions: Iterable[m.Contribution], control: m.ControlState) ->
                 acc[key] = (at + t, ar + r)
             else:
                 acc[key] = (t, r)
-    return {k: Displacement(t, r) for k, (t, r) in acc.items()}
+    out: dict[str, Displacement | JointDisplacement] = {k: Displacement(t, r) for k, (t, r) in acc.items()}
+    out.update({k: JointDisplacement(d) for k, d in joints.items()})
+    return out
 
 
 def apply_request(control: m.ControlState, req: m.ControlRequest, tick: int) -> tuple[m.ControlState, str]:

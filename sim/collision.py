@@ -41,7 +41,7 @@ import fcl
 import numpy as np
 from numpy.typing import NDArray
 
-from ardoise.bus.messages import Body, Box, Collision, Cylinder, Mesh, Pose, Scene, Shape, Sphere
+from ardoise.bus.messages import Articulated, Body, Box, Collision, Cylinder, Mesh, Pose, Scene, Shape, Sphere
 from ardoise.errors import InvalidParameter
 from ardoise.sim.rotations import quat_to_matrix
 
@@ -156,12 +156,15 @@ class CollisionWorld:
         names = [b.name for b in scene.bodies]
         if scene.leader not in names:
             raise InvalidParameter(f"leader `{scene.leader}` is not a body of scene `{scene.name}`; bodies: {names}")
-        self._bodies: dict[str, Body] = {b.name: b for b in scene.bodies}
+        rigid = [b for b in scene.bodies if not isinstance(b.shape, Articulated)]
+        if scene.leader not in [b.name for b in rigid]:
+            raise InvalidParameter(f"leader `{scene.leader}` is articulated: use SkinCollision (sim/skin.py) for it")
+        self._bodies: dict[str, Body] = {b.name: b for b in rigid}
         self._leader_name = scene.leader
-        geometries = {b.name: fcl_geometry(b.shape) for b in scene.bodies}
+        geometries = {b.name: fcl_geometry(b.shape) for b in rigid}
         surface = {name: isinstance(g, fcl.BVHModel) for name, g in geometries.items()}
-        curved = {b.name: isinstance(b.shape, Cylinder) for b in scene.bodies}
-        self._objects = {b.name: fcl.CollisionObject(geometries[b.name], fcl_transform(b.pose)) for b in scene.bodies}
+        curved = {b.name: isinstance(b.shape, Cylinder) for b in rigid}
+        self._objects = {b.name: fcl.CollisionObject(geometries[b.name], fcl_transform(b.pose)) for b in rigid}
         self._leader = self._objects[scene.leader]
         # (name, object, whether a surface mesh is involved, whether a cylinder is), in scene order
         self._others = tuple(
@@ -171,12 +174,9 @@ class CollisionWorld:
                 surface[scene.leader] or surface[b.name],
                 curved[scene.leader] or curved[b.name],
             )
-            for b in scene.bodies
+            for b in rigid
             if b.name != scene.leader
         )
-        self._free_request = fcl.DistanceRequest()
-        self._signed_request = fcl.DistanceRequest(enable_signed_distance=True)
-        self._contact_request = fcl.CollisionRequest(num_max_contacts=MAX_MESH_CONTACTS, enable_contact=True)
 
     @property
     def leader(self) -> str:
@@ -243,16 +243,28 @@ class CollisionWorld:
         return best
 
     def _pair(self, other: fcl.CollisionObject, surface: bool, curved: bool) -> tuple[float, bool]:
-        """``(signed distance, in contact)`` of the leader and ``other`` (see the module docstring)."""
-        d = float(fcl.distance(self._leader, other, self._free_request, fcl.DistanceResult()))
-        if curved and d > 0.0:  # GJK overestimates: keep the better of the two argument orders
-            d = min(d, float(fcl.distance(other, self._leader, self._free_request, fcl.DistanceResult())))
-        if d > 0.0 or (d == 0.0 and not surface):
-            return d, False
-        if not surface:  # fcl gave -1: overlap; EPA gives the penetration depth
-            s = float(fcl.distance(self._leader, other, self._signed_request, fcl.DistanceResult()))
-            return min(s, 0.0), True
-        result = fcl.CollisionResult()  # fcl gave -1 or 0: ask for the triangle contacts
-        if fcl.collide(self._leader, other, self._contact_request, result) == 0:
-            return 0.0, False
-        return -max(c.penetration_depth for c in result.contacts), True
+        return pair_distance(self._leader, other, surface, curved)
+
+
+_FREE = fcl.DistanceRequest()
+_SIGNED = fcl.DistanceRequest(enable_signed_distance=True)
+_CONTACT = fcl.CollisionRequest(num_max_contacts=MAX_MESH_CONTACTS, enable_contact=True)
+
+
+def pair_distance(a: fcl.CollisionObject, b: fcl.CollisionObject, surface: bool, curved: bool) -> tuple[float, bool]:
+    """``(signed distance, in contact)`` of ``a`` and ``b`` (see the module docstring).
+
+    ``surface``: one of them is a surface mesh; ``curved``: one is a cylinder or capsule.
+    """
+    d = float(fcl.distance(a, b, _FREE, fcl.DistanceResult()))
+    if curved and d > 0.0:  # GJK overestimates: keep the better of the two argument orders
+        d = min(d, float(fcl.distance(b, a, _FREE, fcl.DistanceResult())))
+    if d > 0.0 or (d == 0.0 and not surface):
+        return d, False
+    if not surface:  # fcl gave -1: overlap; EPA gives the penetration depth
+        s = float(fcl.distance(a, b, _SIGNED, fcl.DistanceResult()))
+        return min(s, 0.0), True
+    result = fcl.CollisionResult()  # fcl gave -1 or 0: ask for the triangle contacts
+    if fcl.collide(a, b, _CONTACT, result) == 0:
+        return 0.0, False
+    return -max(c.penetration_depth for c in result.contacts), True

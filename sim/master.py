@@ -250,6 +250,9 @@ class Master:
         if self.world.version != self._world_version:
             self._world_version = self.world.version
             self._publish(keys.POSES, self.world.poses(t))
+            joints = self.world.joints(t)
+            if joints is not None:
+                self._publish(keys.JOINTS, joints)
             self._publish(keys.COLLISION, self.world.collision_status(t))
             self._reached = self.world.reached()
         finished = t >= self._last_tick or self._stop.is_set() or (

@@ -34,7 +34,7 @@ import msgspec
 import numpy as np
 import trimesh
 
-from ardoise.bus.messages import Body, Box, Cylinder, Mesh, Pose, Scene, Shape, Sphere, Target
+from ardoise.bus.messages import Articulated, Body, Box, Cylinder, Mesh, Pose, Scene, Shape, Sphere, Target
 from ardoise.bus.specfile import load, spec_error
 from ardoise.errors import SpecError
 from ardoise.sim.rotations import rpy_to_quat
@@ -67,7 +67,11 @@ class MeshSpec(_Spec, frozen=True, tag_field="type", tag="mesh"):
     scale: float = 1.0  # [m] per file unit
 
 
-ShapeSpec = BoxSpec | CylinderSpec | SphereSpec | MeshSpec
+class ArticulatedSpec(_Spec, frozen=True, tag_field="type", tag="articulated"):
+    model: str  # manikin | mobile_manipulator (sim/models.py)
+
+
+ShapeSpec = BoxSpec | CylinderSpec | SphereSpec | MeshSpec | ArticulatedSpec
 
 
 class BodySpec(_Spec, frozen=True):
@@ -192,6 +196,12 @@ class _Checker:
         if isinstance(spec, SphereSpec):
             self.positive(path + ("radius",), spec.radius, "radius [m]")
             return Sphere(radius=spec.radius)
+        if isinstance(spec, ArticulatedSpec):
+            from ardoise.sim.models import MODELS
+
+            if spec.model not in MODELS:
+                raise self.error(path + ("model",), f"expected one of {', '.join(MODELS)}, got {spec.model!r}")
+            return Articulated(model=spec.model)
         return self.mesh(path, spec)
 
     def mesh(self, path: tuple, spec: MeshSpec) -> Mesh:

@@ -14,8 +14,11 @@ import numpy as np
 
 from ardoise.bus import keys
 from ardoise.bus import messages as m
-from ardoise.bus.tick import Displacement
+from ardoise.bus.tick import Displacement, JointDisplacement
+from ardoise.sim.articulation import Articulation
 from ardoise.sim.collision import CollisionWorld
+from ardoise.sim.models import build
+from ardoise.sim.skin import SkinCollision
 from ardoise.sim.rotations import angle_between_quats, normalise, quat_multiply, rotvec_to_quat
 
 
@@ -25,11 +28,20 @@ class World:
         self.leader = scene.leader
         self._position: dict[str, np.ndarray] = {}
         self._orientation: dict[str, np.ndarray] = {}
+        self._articulated: dict[str, Articulation] = {}
         for b in scene.bodies:
-            if not b.static:
+            if isinstance(b.shape, m.Articulated):
+                self._articulated[b.name] = Articulation(b, build(b.shape.model))
+            elif not b.static:
                 self._position[b.name] = np.array(b.pose.position, dtype=np.float64)
                 self._orientation[b.name] = np.array(b.pose.orientation, dtype=np.float64)
-        self._collision = CollisionWorld(scene) if scene.bodies else None
+        lead = self._articulated.get(scene.leader)
+        if lead is not None:
+            self._collision = None
+            self._skin = SkinCollision(scene, scene.leader, lead.body)
+        else:
+            self._collision = CollisionWorld(scene) if scene.bodies else None
+            self._skin = None
         self._cached: tuple[tuple, m.Collision] | None = None
         self.version = 0  # bumped whenever a body moves
         self.path_length_m = 0.0
@@ -39,10 +51,10 @@ class World:
     def _body_of(self, key: str) -> str | None:
         if key == keys.LEADER_MOTION.name:
             return self.leader
-        body = keys.MOTION.owner(key)
-        return body if body in self._position else None
+        body = keys.MOTION.owner(key) or keys.JOINT_MOTION.owner(key)
+        return body if body in self._position or body in self._articulated else None
 
-    def apply(self, displacements: dict[str, Displacement]) -> list[str]:
+    def apply(self, displacements: dict[str, Displacement | JointDisplacement]) -> list[str]:
         """Move bodies; returns the keys that named no movable body (ignored)."""
         unknown = []
         for key in sorted(displacements):
@@ -50,6 +62,17 @@ class World:
             body = self._body_of(key)
             if body is None:
                 unknown.append(key)
+                continue
+            art = self._articulated.get(body)
+            if art is not None:
+                changed, moved_m = art.apply(d)
+                if changed:
+                    self.version += 1
+                    if body == self.leader:
+                        self.path_length_m += moved_m
+                continue
+            if isinstance(d, JointDisplacement):
+                unknown.append(key)  # a rigid body has no joints
                 continue
             if not np.any(d.translation) and not np.any(d.rotation):
                 continue
@@ -63,17 +86,34 @@ class World:
         return unknown
 
     def pose(self, body: str) -> m.Pose:
+        art = self._articulated.get(body)
+        if art is not None:
+            return art.pose()
         return m.Pose(tuple(self._position[body].tolist()), tuple(self._orientation[body].tolist()))
 
     def poses(self, tick: int) -> m.Poses:
-        return m.Poses(tick=tick, poses={name: self.pose(name) for name in sorted(self._position)})
+        names = sorted(list(self._position) + list(self._articulated))
+        return m.Poses(tick=tick, poses={name: self.pose(name) for name in names})
+
+    def joints(self, tick: int) -> m.Joints | None:
+        """Joint positions of the articulated bodies (None when there are none)."""
+        if not self._articulated:
+            return None
+        return m.Joints(tick=tick, positions={n: a.q.tolist() for n, a in sorted(self._articulated.items())})
 
     def collision_status(self, tick: int) -> m.Collision:
-        state = tuple((n, tuple(self._position[n]), tuple(self._orientation[n])) for n in sorted(self._position))
+        state = (self.version,)
         if self._cached is not None and self._cached[0] == state:
             c = self._cached[1]
             return m.Collision(tick=tick, in_collision=c.in_collision, penetration_m=c.penetration_m, clearance_m=c.clearance_m, contacts=c.contacts)
-        if self._collision is None or self.leader not in self._position:
+        if self._skin is not None:
+            r = self._skin.measure(self._articulated[self.leader].q)
+            c = m.Collision(
+                tick=tick, in_collision=r.in_collision, penetration_m=float(r.penetration_m),
+                clearance_m=float(r.clearance_m) if math.isfinite(r.clearance_m) else -1.0, contacts=list(r.contacts),
+            )
+            self._note(c)
+        elif self._collision is None or self.leader not in self._position:
             c = m.Collision(tick=tick, in_collision=False, penetration_m=0.0, clearance_m=-1.0, contacts=[])
         else:
             poses = {n: self.pose(n) for n in self._position}
@@ -85,23 +125,27 @@ class World:
                 clearance_m=float(r.clearance_m) if math.isfinite(r.clearance_m) else -1.0,  # -1: nothing to hit
                 contacts=list(r.contacts),
             )
-            self.max_penetration_m = max(self.max_penetration_m, c.penetration_m)
-            if not c.in_collision and c.clearance_m >= 0:
-                self.min_clearance_m = min(self.min_clearance_m, c.clearance_m)
+            self._note(c)
         self._cached = (state, c)
         return c
 
+    def _note(self, c: m.Collision) -> None:
+        self.max_penetration_m = max(self.max_penetration_m, c.penetration_m)
+        if not c.in_collision and c.clearance_m >= 0:
+            self.min_clearance_m = min(self.min_clearance_m, c.clearance_m)
+
     def errors(self) -> tuple[float, float]:
         """Distance [m] and angle [rad] from the leader to the target."""
-        if self.leader not in self._position:
+        if self.leader not in self._position and self.leader not in self._articulated:
             return 0.0, 0.0
         target = self.scene.target.pose
-        d = float(np.linalg.norm(self._position[self.leader] - np.array(target.position)))
-        a = angle_between_quats(self._orientation[self.leader], target.orientation)
+        pose = self.pose(self.leader)
+        d = float(np.linalg.norm(np.array(pose.position) - np.array(target.position)))
+        a = angle_between_quats(pose.orientation, target.orientation)
         return d, a
 
     def reached(self) -> bool:
-        if self.leader not in self._position:
+        if self.leader not in self._position and self.leader not in self._articulated:
             return False
         d, a = self.errors()
         t = self.scene.target

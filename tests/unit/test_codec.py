@@ -40,6 +40,7 @@ shapes = st.one_of(
     st.builds(m.Box, size=st.tuples(positive, positive, positive)),
     st.builds(m.Cylinder, radius=positive, length=positive),
     st.builds(m.Sphere, radius=positive),
+    st.builds(m.Articulated, model=st.sampled_from(["manikin", "mobile_manipulator"])),
     st.builds(
         m.Mesh,
         vertices=st.lists(vec3, max_size=4),
@@ -49,7 +50,10 @@ shapes = st.one_of(
 )
 bodies = st.builds(m.Body, name=names, shape=shapes, pose=poses, static=st.booleans())
 targets = st.builds(m.Target, pose=poses, tolerance_m=positive, tolerance_rad=positive)
-motions = st.builds(m.Motion, translation=vec3, rotation=vec3)
+motions = st.one_of(
+    st.builds(m.Motion, translation=vec3, rotation=vec3),
+    st.builds(m.JointMotion, deltas=st.dictionaries(names, finite, max_size=3)),
+)
 samples = st.builds(
     m.DeviceSample,
     tick=ticks,
@@ -78,6 +82,7 @@ contributions = st.builds(
 STRATEGIES: dict[type, st.SearchStrategy] = {
     m.Scene: st.builds(m.Scene, tick=ticks, name=names, leader=names, bodies=st.lists(bodies, max_size=3), target=targets),
     m.Poses: st.builds(m.Poses, tick=ticks, poses=st.dictionaries(names, poses, max_size=3)),
+    m.Joints: st.builds(m.Joints, tick=ticks, positions=st.dictionaries(names, st.lists(finite, max_size=6), max_size=2)),
     m.Collision: st.builds(
         m.Collision, tick=ticks, in_collision=st.booleans(), penetration_m=finite, clearance_m=finite, contacts=st.lists(names, max_size=3)
     ),
