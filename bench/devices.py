@@ -1,6 +1,6 @@
 """Device bridges under load: latency from device event to applied contribution, and drops.
 
-Two streams, each through a real run (sim, operator agent, device bridge and
+Two streams, each through a real run (sim, an agent reading the device, the bridge and
 recorder as processes, realtime mode):
 
 * a 1 kHz SpaceMouse-like stream from a fake spacenavd (real byte format);
@@ -91,10 +91,35 @@ def analyse(rec: Path, device: str, topic: str, input_topic: str, sent_ns: list[
     }
 
 
+FOLLOW = '''
+from ardoise.agents.base import Contribution
+from ardoise.bus import keys
+from ardoise.bus import messages as m
+
+
+class Follow:
+    """Moves the leading body toward a motion-capture rigid body (what a mocap-driven agent does)."""
+
+    def __init__(self, device: str = "mocap"):
+        self.input = keys.MOCAP_INPUT(device)
+        self.reads = (self.input,)
+        self.writes = (keys.LEADER_MOTION,)
+
+    def step(self, snapshot):
+        if self.input not in snapshot:
+            return Contribution()
+        p = snapshot[self.input].frame.points.get("rb1")
+        if p is None:
+            return Contribution()
+        return Contribution({keys.LEADER_MOTION: m.Motion(translation=p.position)})
+'''
+
+
 def launch_text(name: str, tick_hz: float, ticks: int, device: str) -> str:
+    kind = "operator" if device == "spacemouse" else "'bench_agents:Follow'"
     return (
         f"run: {name}\nmode: realtime\ntick_hz: {tick_hz}\nmax_ticks: {ticks}\nstop_on_goal: false\nscene: scene.yaml\n"
-        f"agents:\n  - {{name: operator, kind: operator, params: {{device: {device}}}}}\n"
+        f"agents:\n  - {{name: operator, kind: {kind}, params: {{device: {device}}}}}\n"
         f"devices:\n  - {{name: {device}, {'kind: spacenav, socket: SOCK' if device == 'spacemouse' else 'kind: natnet, port: PORT, server: SERVER'}}}\n"
     )
 
@@ -139,7 +164,7 @@ def mocap(tmp: Path, tick_hz: float, seconds: float) -> dict:
     with FakeMotive() as motive:
         text = launch_text("bench-mocap", tick_hz, int(tick_hz * (seconds + 2)), "mocap")
         text = text.replace("PORT", str(port)).replace("SERVER", f'"127.0.0.1:{motive.command_port}"')
-        path = write_launch(tmp / "mc", text)
+        path = write_launch(tmp / "mc", text, files={"bench_agents.py": FOLLOW})
         rec = tmp / "mc.mcap"
         run = start_in_thread(path, tmp / "runs", rec)
         motive.wait_connected(timeout_s=60)
@@ -153,28 +178,7 @@ def mocap(tmp: Path, tick_hz: float, seconds: float) -> dict:
         result = run.join()
     if result.code != 0:
         raise RuntimeError(f"mocap run failed: {result.failures}")
-    # the operator reads 6-DOF input only: measure the mocap stream to its latch
-    return analyse_latch(rec, "mocap", "device/mocap/frame", sent)
-
-
-def analyse_latch(rec: Path, device: str, topic: str, sent_ns: list[int]) -> dict:
-    r = read(rec)
-    samples = [json.loads(x.payload) for x in r.topic(topic)]
-    by_seq = {s["seq"]: s for s in samples}
-    lat_ms = []
-    for x in r.topic(f"diag/latency/{device}"):
-        lat = json.loads(x.payload)
-        s = by_seq.get(lat["seq"])
-        if s is not None and lat["seq"] - 1 < len(sent_ns):
-            lat_ms.append((s["received_ns"] + lat["latency_ns"] - sent_ns[lat["seq"] - 1]) / 1e6)
-    return {
-        "sent": len(sent_ns),
-        "recorded": len(samples),
-        "drops": len(sent_ns) - len(samples),
-        "latched": len(lat_ms),
-        "event_to_latch_ms_median": statistics.median(lat_ms) if lat_ms else None,
-        "event_to_latch_ms_p99": percentile(lat_ms, 0.99) if lat_ms else None,
-    }
+    return analyse(rec, "mocap", "device/mocap/frame", "input/mocap/frame", sent, tick_hz)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -192,8 +196,8 @@ def main(argv: list[str] | None = None) -> int:
     mc = mocap(tmp, args.tick_hz, args.seconds)
     print("120 Hz mocap, 50 markers + 1 rigid body (fake Motive, NatNet 4.1):")
     print(f"  frames sent {mc['sent']}, recorded {mc['recorded']}, drops {mc['drops']}, latched {mc['latched']}")
-    print(f"  frame -> latched at a tick: median {mc['event_to_latch_ms_median']:.2f} ms, p99 {mc['event_to_latch_ms_p99']:.2f} ms "
-          f"(+ one tick, {period_ms:.1f} ms, to be applied)")
+    print(f"  frame -> applied contribution (an agent following rigid body 1): median {mc['latency_ms_median']:.2f} ms "
+          f"({mc['latency_ticks_median']:.2f} ticks), p99 {mc['latency_ms_p99']:.2f} ms ({mc['latency_ticks_p99']:.2f} ticks)")
     print(json.dumps({"spacemouse": sm, "mocap": mc, "tick_hz": args.tick_hz}))
     return 0
 
