@@ -18,6 +18,7 @@ PROCESS_COMMANDS = {
     "agent": "ardoise.agents.process",
     "device": "ardoise.devices.process",
     "record": "ardoise.recordings.process",
+    "panel": "ardoise.panel",
 }
 
 
