@@ -25,8 +25,9 @@ turns that into data, "the manikin cannot do what the actor does".
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Mapping, Protocol, Sequence
+from typing import Protocol
 
 import numpy as np
 import pinocchio as pin
@@ -110,6 +111,9 @@ class ControlPoint:
 
     ``K`` [N/m; N·m/rad] and ``B_c`` [N·s/m; N·m·s/rad]: a scalar, a pair
     ``(translation, rotation)``, a (6,) diagonal or a symmetric PSD 6×6 matrix.
+    ``K e`` is exactly ``−∇(½eᵀKe)`` (a true spring, so passive) when the rotation
+    block is isotropic (k_r·I) and K has no translation–rotation coupling: the
+    rotation error θ = log3(R_d Rᵀ) is an eigenvector of the log map's Jacobians.
     """
 
     frame: str
@@ -136,7 +140,7 @@ class Target:
         object.__setattr__(self, "velocity", _frozen(self.velocity, (6,), "target velocity"))
 
     @classmethod
-    def from_se3(cls, pose: pin.SE3, velocity: ArrayLike | None = None) -> "Target":
+    def from_se3(cls, pose: pin.SE3, velocity: ArrayLike | None = None) -> Target:
         return cls(pose.translation, pose.rotation, np.zeros(6) if velocity is None else velocity)
 
 
@@ -214,7 +218,7 @@ class TaskController:
         pin.updateFramePlacements(model, data)
         terms: list[PortTerm] = []
         errors: list[PointError] = []
-        for point, fid in zip(self._points, self._ids):
+        for point, fid in zip(self._points, self._ids, strict=True):
             target = targets[point.frame]
             pose = data.oMf[fid]
             e = np.empty(6)
@@ -229,7 +233,9 @@ class TaskController:
             if t is not None:
                 terms.append(t)
         H = self._B_a.copy()
-        rhs = np.zeros(model.nv) if tau is None else np.array(tau, dtype=float).reshape(model.nv)
+        rhs = np.zeros(model.nv) if tau is None else np.array(tau, dtype=float)
+        if rhs.shape != (model.nv,):
+            raise InvalidParameter(f"expected tau to have shape ({model.nv},) but got {rhs.shape}")
         for t in terms:
             JtB = t.jacobian.T @ t.damping
             H += JtB @ t.jacobian
@@ -300,26 +306,11 @@ class FeasibilityCheck:
             over = e.position_error_m > self.tolerance_m or e.orientation_error_rad > self.tolerance_rad
             prior = before.get(e.frame)
             t = ((prior.exceeded_for_s if prior else 0.0) + dt) if over else 0.0
-            out.append(Feasibility(e.frame, e.position_error_m, e.orientation_error_rad, t, t > self.horizon_s))
+            late = t > self.horizon_s * (1.0 + 1e-9)  # a sum of dt's rounding never flags early
+            out.append(Feasibility(e.frame, e.position_error_m, e.orientation_error_rad, t, late))
         return tuple(out)
 
     def infeasible(self, status: Sequence[Feasibility]) -> tuple[Feasibility, ...]:
         """The points currently flagged."""
         return tuple(f for f in status if f.infeasible)
 
-
-__all__ = [
-    "ControlPoint",
-    "ControlSolution",
-    "Feasibility",
-    "FeasibilityCheck",
-    "FrameNotFound",
-    "Port",
-    "PortTerm",
-    "PointError",
-    "SingularControl",
-    "Target",
-    "TaskController",
-    "frame_id",
-    "gain_matrix",
-]

@@ -39,7 +39,8 @@ outputs.
 
 from __future__ import annotations
 
-from typing import Callable, Literal
+from collections.abc import Callable
+from typing import Literal
 
 import numpy as np
 import pinocchio as pin
