@@ -34,7 +34,7 @@ What python-fcl 0.7 gives, and so what is used:
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from typing import NamedTuple
 
 import fcl
@@ -208,18 +208,7 @@ class CollisionWorld:
         self.set_poses(poses or {})
         if leader_pose is not None:
             self._leader.setTransform(fcl_transform(leader_pose))
-        contacts: list[str] = []
-        penetration, clearance = 0.0, math.inf
-        for name, obj, surface, curved in self._others:
-            d, touching = self._pair(obj, surface, curved)
-            if touching:
-                contacts.append(name)
-                penetration = max(penetration, -d)
-            else:
-                clearance = min(clearance, d)
-        if contacts:
-            return CollisionMeasure(True, penetration, 0.0, tuple(sorted(contacts)))
-        return CollisionMeasure(False, 0.0, clearance, ())
+        return summarise((name, *self._pair(obj, surface, curved)) for name, obj, surface, curved in self._others)
 
     def signed_distance(self, leader_position: NDArray[np.float64], leader_rotation: NDArray[np.float64]) -> float:
         """Clearance when free, minus the penetration (D_max) in contact [m].
@@ -244,6 +233,22 @@ class CollisionWorld:
 
     def _pair(self, other: fcl.CollisionObject, surface: bool, curved: bool) -> tuple[float, bool]:
         return pair_distance(self._leader, other, surface, curved)
+
+
+def summarise(pairs: Iterable[tuple[str, float, bool]]) -> CollisionMeasure:
+    """One measure from ``(other body, signed distance, touching)`` pairs: the deepest
+    penetration and every body touched, or the smallest clearance when nothing touches."""
+    contacts: set[str] = set()
+    penetration, clearance = 0.0, math.inf
+    for name, d, touching in pairs:
+        if touching:
+            contacts.add(name)
+            penetration = max(penetration, -d)
+        else:
+            clearance = min(clearance, d)
+    if contacts:
+        return CollisionMeasure(True, penetration, 0.0, tuple(sorted(contacts)))
+    return CollisionMeasure(False, 0.0, clearance, ())
 
 
 _FREE = fcl.DistanceRequest()

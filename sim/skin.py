@@ -7,14 +7,13 @@ kinematics at ``q``; the measure is the same as for a rigid leader
 
 from __future__ import annotations
 
-import math
 
 import fcl
 import numpy as np
 from numpy.typing import ArrayLike
 
 from ardoise.bus.messages import Articulated, Cylinder, Scene
-from ardoise.sim.collision import CollisionMeasure, fcl_geometry, fcl_transform, pair_distance
+from ardoise.sim.collision import CollisionMeasure, fcl_geometry, fcl_transform, pair_distance, summarise
 from ardoise.sim.kinematics import KinematicBody
 
 
@@ -32,19 +31,10 @@ class SkinCollision:
             self._others.append((b.name, obj, isinstance(geometry, fcl.BVHModel), isinstance(b.shape, Cylinder)))
 
     def measure(self, q: ArrayLike) -> CollisionMeasure:
-        contacts: set[str] = set()
-        penetration, clearance = 0.0, math.inf
-        for _part, skin in self.body.collision_objects(np.asarray(q, float)):
-            for name, obj, surface, _curved in self._others:
-                d, touching = pair_distance(skin, obj, surface, True)
-                if touching:
-                    contacts.add(name)
-                    penetration = max(penetration, -d)
-                else:
-                    clearance = min(clearance, d)
-        if contacts:
-            return CollisionMeasure(True, penetration, 0.0, tuple(sorted(contacts)))
-        return CollisionMeasure(False, 0.0, clearance, ())
+        skin = self.body.collision_objects(np.asarray(q, float))
+        return summarise(
+            (name, *pair_distance(part, obj, surface, True)) for _frame, part in skin for name, obj, surface, _curved in self._others
+        )
 
     def signed_distance(self, q: ArrayLike) -> float:
         """Clearance when free, minus the deepest penetration when touching [m]."""
