@@ -249,9 +249,13 @@ class Store:
         self._head = head
 
     def put(self, key: Key, msg: m.Message, express: bool = False) -> bytes:
-        payload = self._bus.put(key, msg, express)
+        """Store, then publish: whoever has seen the value can also query it."""
+        if not isinstance(msg, key.type):
+            raise TypeError(f"{key.name} carries {key.type.__name__}, got {type(msg).__name__}")
+        payload = codec.encode(msg)
         with self._lock:
             self._latest[key.name] = payload
+        self._bus.put_raw(key, payload, express)
         return payload
 
     def remember(self, key: Key, payload: bytes) -> None:

@@ -171,8 +171,8 @@ class Master:
         if self._last_payload.get(key.name) == _strip_tick(payload):
             return
         self._last_payload[key.name] = _strip_tick(payload)
+        self.store.remember(key, payload)  # stored first: whoever has seen it can query it
         self.bus.put_raw(key, payload, express=True)
-        self.store.remember(key, payload)
         self.versions[key.name] = self._tick
         self._versions_cache = None
 
