@@ -99,21 +99,19 @@ def test_live_control_changes_are_applied_recorded_and_replayed(tmp_path: Path) 
 
 
 SLOW = """
-import time
+import threading
 from ardoise.agents.base import Contribution
 from ardoise.bus import keys
 from ardoise.bus import messages as m
 
 
 class Slow:
-    '''Computes for longer than a tick lasts (busy, as a heavy planner would).'''
+    '''Takes six ticks' time per step (waiting, not spinning, so a loaded machine does not slow the master too).'''
     reads = ()
     writes = (keys.LEADER_MOTION,)
 
     def step(self, snapshot):
-        end = time.perf_counter() + 0.012
-        while time.perf_counter() < end:
-            pass
+        threading.Event().wait(0.03)
         return Contribution({keys.LEADER_MOTION: m.Motion(translation=(0.3, 0.0, 0.0))})
 """
 
