@@ -12,6 +12,7 @@ BUILTIN = {
     "attraction": "ardoise.agents.attraction:Attraction",
     "repulsion": "ardoise.agents.repulsion:Repulsion",
     "operator": "ardoise.agents.operator:Operator",
+    "head_orientation": "ardoise.agents.head_orientation:HeadOrientation",
     "idle": "ardoise.agents.simple:Idle",
     "constant": "ardoise.agents.simple:Constant",
 }

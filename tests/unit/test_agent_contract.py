@@ -20,6 +20,7 @@ from ardoise.agents.registry import BUILTIN, build
 from ardoise.bus import codec, keys
 from ardoise.bus import messages as m
 from ardoise.bus.keys import Key
+from ardoise.sim.models import build as build_model
 from tests.unit.builders import RADIUS, control, device_input, pose, poses, scene
 
 PARAMS: dict[str, dict] = {"operator": {"device": "spacemouse"}}
@@ -30,6 +31,7 @@ BLACKBOARD: dict[Key, m.Message] = {
     keys.POSES: poses(TICK, BALL),
     keys.CONTROL: control(TICK),
     keys.INPUT("spacemouse"): device_input(TICK, "spacemouse", (0.5, -0.25, 0.0), (0.0, 0.0, 0.1)),
+    keys.JOINTS: m.Joints(tick=TICK, positions={"manikin": [0.1] * build_model("manikin").nq}),
 }
 
 

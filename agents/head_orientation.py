@@ -1,0 +1,58 @@
+"""Head orientation agent (paper, section 3.2): turn the head so the eyes look at the target.
+
+The vision axis y_s of the manikin (or the robot's camera axis) should become
+collinear with u, the unit vector from the eye to the target, by rotating the
+head's flexion α_b and axial rotation θ_b within their (ergonomic) limits,
+preferring configurations near neutral. The request is a damped least-squares
+step on the axis error, e = u − y_s, through the axis Jacobian restricted to the
+head joints, plus a pull of the lateral bending β_b back to neutral; in units of
+Δ_or (the master clips it to one Δ_or step, the world clamps at the limits).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ardoise.agents.base import Contribution, Snapshot
+from ardoise.bus import keys
+from ardoise.bus import messages as m
+from ardoise.errors import InvalidParameter
+from ardoise.sim.models import build
+
+
+class HeadOrientation:
+    reads = (keys.SCENE, keys.JOINTS, keys.CONTROL)
+
+    def __init__(self, body: str = "manikin", model: str = "manikin", gain: float = 1.0, damping: float = 0.05, neutral_gain: float = 0.2) -> None:
+        if gain <= 0 or damping < 0 or neutral_gain < 0:
+            raise InvalidParameter(f"gain must be > 0 and damping, neutral_gain >= 0, got {gain}, {damping}, {neutral_gain}")
+        self.body, self.gain, self.damping, self.neutral_gain = body, gain, damping, neutral_gain
+        self.model = build(model)
+        self.head = self.model.head_index
+        self.names = self.model.names[self.head]
+        self.writes = (keys.JOINT_MOTION(body),)
+
+    def look_error(self, q: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, float]:
+        """(u − y_s, the angle between them [rad]) at configuration ``q``."""
+        eye = self.model.eye(q)
+        u = target - eye.position
+        n = float(np.linalg.norm(u))
+        if n == 0.0:
+            return np.zeros(3), 0.0
+        u = u / n
+        return u - eye.axis, float(np.arccos(np.clip(u @ eye.axis, -1.0, 1.0)))
+
+    def step(self, snapshot: Snapshot) -> Contribution:
+        if keys.JOINTS not in snapshot or self.body not in snapshot[keys.JOINTS].positions:
+            return Contribution()
+        q = np.asarray(snapshot[keys.JOINTS].positions[self.body], float)
+        target = np.asarray(snapshot[keys.SCENE].target.pose.position, float)
+        e, _angle = self.look_error(q, target)
+        _jp, ja = self.model.sight_jacobian(q)
+        j = ja[:, self.head]  # columns: α_b (flexion), β_b (lateral bending), θ_b (axial rotation)
+        j_used = j[:, [0, 2]]  # the paper turns α_b and θ_b
+        d = np.linalg.solve(j_used.T @ j_used + self.damping * np.eye(2), j_used.T @ e)
+        delta = np.array([d[0], 0.0, d[1]]) * self.gain
+        delta[1] -= self.neutral_gain * q[self.head.start + 1]  # lateral bending back to neutral
+        requests = delta / snapshot.delta_or
+        return Contribution({keys.JOINT_MOTION(self.body): m.JointMotion(deltas={n: float(v) for n, v in zip(self.names, requests)})})
