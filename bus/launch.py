@@ -14,7 +14,7 @@ agents:
   - {name: mine, kind: "my_agents:Mine", restart: on-failure}
 devices:
   - {name: spacemouse, kind: track, file: operator.csv}
-record: {enabled: true, path: "runs/{run}.mcap"}
+record: {enabled: true, path: "{out}/{run}.mcap"}   # {out}: the --out folder (default runs/)
 ```
 
 The order of ``agents`` is the fixed order contributions are applied in.
@@ -81,7 +81,7 @@ class DeviceEntry(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
 
 class RecordEntry(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     enabled: bool = True
-    path: str = "runs/{run}.mcap"
+    path: str = "{out}/{run}.mcap"  # {out}: the run's output folder, {run}: the run id
 
 
 class LaunchSpec(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
@@ -186,8 +186,10 @@ def load(path: str | os.PathLike, run_id: str | None = None) -> Launch:
     return Launch(spec=spec, run_id=run_id or new_run_id(spec.run), source=str(Path(path).resolve()), text=text, base_dir=str(base))
 
 
-def recording_path(launch: Launch, cwd: Path | None = None) -> Path:
-    p = Path(launch.spec.record.path.format(run=launch.run_id))
+def recording_path(launch: Launch, out_dir: Path, cwd: Path | None = None) -> Path:
+    """Where the recording goes: the launch file's ``record.path`` with ``{out}`` and ``{run}``
+    filled in; a relative path is relative to ``cwd`` (the current folder)."""
+    p = Path(launch.spec.record.path.format(run=launch.run_id, out=out_dir))
     return p if p.is_absolute() else (cwd or Path.cwd()) / p
 
 

@@ -111,7 +111,7 @@ def run(
     launch_json = run_dir / "launch.json"
     launch_json.write_bytes(launchfile.to_json(launch))
     if recording is None and launch.spec.record.enabled:
-        recording = launchfile.recording_path(launch, out_dir.parent if out_dir.name == "runs" else Path.cwd())
+        recording = launchfile.recording_path(launch, out_dir)
     if not launch.spec.record.enabled:
         recording = None
     if recording is not None:
@@ -128,6 +128,7 @@ def run(
         group.stop()
         group.say(f"the sim did not listen on {endpoint}: " + " | ".join(sim.tail))
         return LaunchResult(sim.returncode or 1, None, recording, [f"sim: not listening on {endpoint}"], time.monotonic() - t0, list(group.lines))
+    finished = threading.Event()
     with Bus(child, launch.run_id, "launcher") as bus:
         outcome: dict = {}
 
@@ -146,7 +147,7 @@ def run(
             names = list(group.children)
 
             def report_alive() -> None:
-                missing = bus.wait_alive(names, 60.0)
+                missing = bus.wait_alive(names, 60.0, cancel=finished)
                 if missing:
                     group.say(f"not alive after 60 s: {', '.join(sorted(missing))}")
                 else:
@@ -156,6 +157,7 @@ def run(
             threading.Thread(target=report_alive, daemon=True).start()
             group.wait(stop)
         finally:
+            finished.set()
             for sig, h in previous.items():
                 signal.signal(sig, h)
     code = sim.returncode if sim.returncode is not None else 1

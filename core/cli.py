@@ -87,7 +87,7 @@ def cmd_launch(args: argparse.Namespace) -> int:
     out_dir = Path(args.out)
     recording = Path(args.record) if args.record else None
     if recording is None and launch.spec.record.enabled:
-        recording = out_dir / f"{launch.run_id}.mcap"
+        recording = launchfile.recording_path(launch, out_dir)
     result = launcher.run(launch, out_dir, recording=recording, quiet=args.quiet)
     _print_outcome(result, print)
     if args.require_goal and not (result.outcome or {}).get("reached"):

@@ -104,7 +104,8 @@ def test_device_lockstep_defaults_to_the_run_mode(folder: Path) -> None:
 def test_recording_path_names_the_run(folder: Path) -> None:
     """The recording path substitutes the run id and is relative to the working folder."""
     result = launch.load(write(folder, LAUNCH), run_id="ball-7")
-    assert launch.recording_path(result, cwd=Path("/data")) == Path("/data/runs/ball-7.mcap")
+    assert launch.recording_path(result, Path("runs"), cwd=Path("/data")) == Path("/data/runs/ball-7.mcap")
+    assert launch.recording_path(result, Path("/tmp/out")) == Path("/tmp/out/ball-7.mcap")
 
 
 def test_trap_scenario_loads() -> None:
