@@ -11,7 +11,9 @@ The cost is c = max(0, margin - s): zero beyond the margin, growing as the
 body gets closer and then deeper. Its gradient over the six pose variables
 (x, y, z and a rotation vector) is taken by central finite differences; the
 request is -∇c normalised to a unit direction and weighted by c / margin
-(times ``gain``), in units of Δ_pos / Δ_or.
+(times ``gain``), in units of Δ_pos / Δ_or. For an articulated leader (the
+manikin, the mobile robot) the cost is taken on its collision skin and the
+gradient over its trunk (x, y, θ), as in the paper.
 """
 
 from __future__ import annotations
@@ -24,13 +26,15 @@ from ardoise.bus import keys
 from ardoise.bus import messages as m
 from ardoise.errors import InvalidParameter
 from ardoise.sim.collision import CollisionWorld
+from ardoise.sim.models import build
+from ardoise.sim.skin import SkinCollision
 from ardoise.sim.rotations import quat_to_matrix, rotvec_to_matrix
 
 _AXES = np.eye(3)
 
 
 class Repulsion:
-    reads = (keys.SCENE, keys.POSES)
+    reads = (keys.SCENE, keys.POSES, keys.JOINTS)
     writes = (keys.LEADER_MOTION,)
 
     def __init__(self, margin_m: float = 0.03, gain: float = 1.0, step_m: float = 1e-3, step_rad: float = 2e-3, rotate: bool = True) -> None:
@@ -39,6 +43,8 @@ class Repulsion:
         self.margin_m, self.gain, self.step_m, self.step_rad, self.rotate = margin_m, gain, step_m, step_rad, rotate
         self._scene: m.Scene | None = None
         self._world: CollisionWorld | None = None
+        self._skin_scene: m.Scene | None = None
+        self._skin_world: SkinCollision | None = None
 
     def _collision_world(self, scene: m.Scene) -> CollisionWorld:
         if self._scene is not scene and self._scene != scene:  # a cache of a pure function of the scene
@@ -65,8 +71,46 @@ class Repulsion:
                 gr[i] = (plus - minus) / (2 * self.step_rad)
         return gt, gr
 
+    def _skin(self, scene: m.Scene, body: m.Body) -> SkinCollision:
+        if self._skin_scene is not scene and self._skin_scene != scene:  # a cache of a pure function of the scene
+            self._skin_world = SkinCollision(scene, body.name, build(body.shape.model))
+            self._skin_scene = scene
+        assert self._skin_world is not None
+        return self._skin_world
+
+    def step_articulated(self, snapshot: Snapshot, scene: m.Scene, body: m.Body) -> Contribution:
+        """An articulated leader: the same cost on its skin, the gradient over its trunk (x, y, θ)."""
+        if keys.JOINTS not in snapshot or body.name not in snapshot[keys.JOINTS].positions:
+            return Contribution()
+        skin = self._skin(scene, body)
+        q = np.asarray(snapshot[keys.JOINTS].positions[body.name], float)
+        trunk = skin.body.trunk_index.start
+
+        def cost(dq: np.ndarray) -> float:
+            moved = q.copy()
+            moved[trunk : trunk + 3] += dq
+            return max(0.0, self.margin_m - skin.signed_distance(moved))
+
+        c = cost(np.zeros(3))
+        if c <= 0.0:
+            return Contribution()
+        steps = (self.step_m, self.step_m, self.step_rad)
+        g = np.array([(cost(_AXES[i] * h) - cost(-_AXES[i] * h)) / (2 * h) for i, h in enumerate(steps)])
+        if not self.rotate:
+            g[2] = 0.0
+        n = float(np.linalg.norm([g[0], g[1], g[2] * self.margin_m]))
+        if n == 0.0:
+            return Contribution()
+        weight = self.gain * min(4.0, c / self.margin_m)
+        t = (-weight * g[0] / n, -weight * g[1] / n, 0.0)
+        r = (0.0, 0.0, -weight * g[2] * self.margin_m / n)
+        return Contribution({keys.LEADER_MOTION: m.Motion(translation=t, rotation=r)})
+
     def step(self, snapshot: Snapshot) -> Contribution:
         scene: m.Scene = snapshot[keys.SCENE]
+        leader = next(b for b in scene.bodies if b.name == scene.leader)
+        if isinstance(leader.shape, m.Articulated):
+            return self.step_articulated(snapshot, scene, leader)
         world = self._collision_world(scene)
         pose = leader_pose(scene, snapshot[keys.POSES])
         position = np.asarray(pose.position, float)

@@ -74,3 +74,24 @@ def test_combine_clips_joint_requests_to_delta_or() -> None:
     out = combine([big, small], control)["joints/manikin"].deltas
     assert out["j1"] == pytest.approx(0.02 * 0.6 + 0.01)
     assert out["j2"] == pytest.approx(0.02 * 0.8)
+
+
+def test_repulsion_pushes_the_manikin_away_from_a_wall() -> None:
+    """Repulsion on an articulated leader: near a wall in front, it asks to move back (−x), and stepping it frees the skin."""
+    from ardoise.agents.base import Snapshot
+    from ardoise.agents.repulsion import Repulsion
+    from ardoise.bus import keys
+
+    sc = scene(WALL)
+    w = World(sc)
+    w.apply({"motion/leader": disp((1.3, 0.0, 0.0))})  # into the wall
+    assert w.collision_status(0).in_collision
+    agent = Repulsion(margin_m=0.03)
+    control = m.ControlState(tick=0, delta_pos=0.01, delta_or=0.02, agents={})
+    for t in range(60):
+        snap = Snapshot(t, {keys.SCENE: sc, keys.POSES: w.poses(t), keys.JOINTS: w.joints(t)}, control)
+        c = agent.step(snap)
+        if t == 0:
+            assert c[keys.LEADER_MOTION].translation[0] < -0.5
+        w.apply(combine([c.to_message("repulsion", t)], control))
+    assert not w.collision_status(60).in_collision
