@@ -89,7 +89,7 @@ class Repulsion:
         def cost(dq: np.ndarray) -> float:
             moved = q.copy()
             moved[trunk : trunk + 3] += dq
-            return max(0.0, self.margin_m - skin.signed_distance(moved))
+            return max(0.0, self.margin_m - skin.signed_distance(moved, horizon_m=self.margin_m))
 
         c = cost(np.zeros(3))
         if c <= 0.0:

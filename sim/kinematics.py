@@ -133,6 +133,7 @@ class KinematicBody:
         self._model, self._data = model, model.createData()
         self._base_index, self._view = base_index, self._frame_id(view_frame)
         self._parts = [(p.frame, p.geometry, self._frame_id(p.frame), p.placement) for p in parts]
+        self.part_geometries = tuple(p.geometry for p in parts)  # in the order of collision_objects
         self._lower, self._upper = model.lowerPositionLimit.copy(), model.upperPositionLimit.copy()
         self._lower.setflags(write=False), self._upper.setflags(write=False)
         self._neutral = self._check(neutral).copy()
