@@ -182,8 +182,9 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--delta-or", type=float, default=None)
     sp.set_defaults(func=cmd_control)
 
+    helps = {"panel": "the master agent panel: rates, pause/work and Δ of a live run (terminal UI)"}
     for name in PROCESS_COMMANDS:
-        sub.add_parser(name, help=f"(internal) the {name} process; see `ardoise {name} --help`", add_help=False)
+        sub.add_parser(name, help=helps.get(name, f"(internal) the {name} process; see `ardoise {name} --help`"), add_help=False)
     return p
 
 
