@@ -13,6 +13,7 @@ BUILTIN = {
     "repulsion": "ardoise.agents.repulsion:Repulsion",
     "operator": "ardoise.agents.operator:Operator",
     "head_orientation": "ardoise.agents.head_orientation:HeadOrientation",
+    "robot_ik": "ardoise.agents.robot_ik:RobotIK",
     "idle": "ardoise.agents.simple:Idle",
     "constant": "ardoise.agents.simple:Constant",
 }

@@ -31,7 +31,7 @@ BLACKBOARD: dict[Key, m.Message] = {
     keys.POSES: poses(TICK, BALL),
     keys.CONTROL: control(TICK),
     keys.INPUT("spacemouse"): device_input(TICK, "spacemouse", (0.5, -0.25, 0.0), (0.0, 0.0, 0.1)),
-    keys.JOINTS: m.Joints(tick=TICK, positions={"manikin": [0.1] * build_model("manikin").nq}),
+    keys.JOINTS: m.Joints(tick=TICK, positions={"manikin": [0.1] * build_model("manikin").nq, "robot": [0.1] * build_model("mobile_manipulator").nq}),
 }
 
 
