@@ -55,6 +55,15 @@ def _unit(x: ArrayLike, name: str) -> FloatArray:
     return out
 
 
+def _point(x: ArrayLike, name: str) -> FloatArray:
+    """A read-only finite (3,) vector [m]."""
+    a = np.array(x, dtype=float)
+    if a.shape != (3,) or not np.all(np.isfinite(a)):
+        raise InvalidParameter(f"expected {name} to be a finite (3,) vector but got {a.tolist()}")
+    a.setflags(write=False)
+    return a
+
+
 def _positive(name: str, *values: float) -> None:
     for v in values:
         if not (v >= 0.0 and math.isfinite(v)):
@@ -88,11 +97,7 @@ class PrismaticGuide:
     enabled: bool = True
 
     def __post_init__(self) -> None:
-        o = np.array(self.origin, dtype=float)
-        if o.shape != (3,) or not np.all(np.isfinite(o)):
-            raise InvalidParameter(f"expected guide origin to be a finite (3,) vector but got {o.tolist()}")
-        o.setflags(write=False)
-        object.__setattr__(self, "origin", o)
+        object.__setattr__(self, "origin", _point(self.origin, "guide origin"))
         object.__setattr__(self, "axis", _unit(self.axis, "guide axis"))
         object.__setattr__(self, "tool_axis", _unit(self.tool_axis, "tool axis"))
         if self.orientation is not None:
@@ -143,11 +148,7 @@ class OrientationGuide:
     enabled: bool = True
 
     def __post_init__(self) -> None:
-        s = np.array(self.spot, dtype=float)
-        if s.shape != (3,) or not np.all(np.isfinite(s)):
-            raise InvalidParameter(f"expected spot to be a finite (3,) vector but got {s.tolist()}")
-        s.setflags(write=False)
-        object.__setattr__(self, "spot", s)
+        object.__setattr__(self, "spot", _point(self.spot, "spot"))
         object.__setattr__(self, "lamp_axis", _unit(self.lamp_axis, "lamp axis"))
         _positive("guide stiffness", self.stiffness)
         _positive("guide damping", self.damping)
