@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
+from ardoise.bus import keys
 from ardoise.bus import messages as m
 from ardoise.sim.rotations import quat_conjugate, quat_multiply
 
@@ -31,6 +34,22 @@ def rotation_error(current: tuple, target: tuple) -> np.ndarray:
         return np.zeros(3)
     angle = 2.0 * np.arctan2(s, q[3])
     return q[:3] / s * angle
+
+
+def joints_of(snapshot, body: str) -> np.ndarray | None:  # type: ignore[no-untyped-def]
+    """The joint vector of articulated ``body`` at this tick, or None before it is published."""
+    joints = snapshot[keys.JOINTS] if keys.JOINTS in snapshot else None
+    if joints is None or body not in joints.positions:
+        return None
+    return np.asarray(joints.positions[body], float)
+
+
+def joint_request(body: str, names: Sequence[str], deltas: np.ndarray, delta_or: float):  # type: ignore[no-untyped-def]
+    """A contribution asking joints ``names`` of ``body`` to move by ``deltas`` [rad], in Δ_or units."""
+    from ardoise.agents.base import Contribution
+
+    motion = m.JointMotion(deltas={n: float(v) for n, v in zip(names, np.asarray(deltas, float) / delta_or)})
+    return Contribution({keys.JOINT_MOTION(body): motion})
 
 
 def toward(error: np.ndarray, delta: float, gain: float) -> tuple[float, float, float]:

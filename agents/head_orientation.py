@@ -14,8 +14,8 @@ from __future__ import annotations
 import numpy as np
 
 from ardoise.agents.base import Contribution, Snapshot
+from ardoise.agents.geometry import joint_request, joints_of
 from ardoise.bus import keys
-from ardoise.bus import messages as m
 from ardoise.errors import InvalidParameter
 from ardoise.sim.models import build
 
@@ -43,9 +43,9 @@ class HeadOrientation:
         return u - eye.axis, float(np.arccos(np.clip(u @ eye.axis, -1.0, 1.0)))
 
     def step(self, snapshot: Snapshot) -> Contribution:
-        if keys.JOINTS not in snapshot or self.body not in snapshot[keys.JOINTS].positions:
+        q = joints_of(snapshot, self.body)
+        if q is None:
             return Contribution()
-        q = np.asarray(snapshot[keys.JOINTS].positions[self.body], float)
         target = np.asarray(snapshot[keys.SCENE].target.pose.position, float)
         e, _angle = self.look_error(q, target)
         _jp, ja = self.model.sight_jacobian(q)
@@ -54,5 +54,4 @@ class HeadOrientation:
         d = np.linalg.solve(j_used.T @ j_used + self.damping * np.eye(2), j_used.T @ e)
         delta = np.array([d[0], 0.0, d[1]]) * self.gain
         delta[1] -= self.neutral_gain * q[self.head.start + 1]  # lateral bending back to neutral
-        requests = delta / snapshot.delta_or
-        return Contribution({keys.JOINT_MOTION(self.body): m.JointMotion(deltas={n: float(v) for n, v in zip(self.names, requests)})})
+        return joint_request(self.body, self.names, delta, snapshot.delta_or)

@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from ardoise.agents.base import Contribution, Snapshot
-from ardoise.agents.geometry import leader_pose
+from ardoise.agents.geometry import joints_of, leader_pose
 from ardoise.bus import keys
 from ardoise.bus import messages as m
 from ardoise.errors import InvalidParameter
@@ -80,10 +80,10 @@ class Repulsion:
 
     def step_articulated(self, snapshot: Snapshot, scene: m.Scene, body: m.Body) -> Contribution:
         """An articulated leader: the same cost on its skin, the gradient over its trunk (x, y, θ)."""
-        if keys.JOINTS not in snapshot or body.name not in snapshot[keys.JOINTS].positions:
+        q = joints_of(snapshot, body.name)
+        if q is None:
             return Contribution()
         skin = self._skin(scene, body)
-        q = np.asarray(snapshot[keys.JOINTS].positions[body.name], float)
         trunk = skin.body.trunk_index.start
 
         def cost(dq: np.ndarray) -> float:

@@ -13,8 +13,8 @@ from __future__ import annotations
 import numpy as np
 
 from ardoise.agents.base import Contribution, Snapshot
+from ardoise.agents.geometry import joint_request, joints_of
 from ardoise.bus import keys
-from ardoise.bus import messages as m
 from ardoise.errors import InvalidParameter
 from ardoise.sim.models import build
 
@@ -45,9 +45,9 @@ class RobotIK:
         return target - self.model.frame_pose(q, self.frame).position
 
     def step(self, snapshot: Snapshot) -> Contribution:
-        if keys.JOINTS not in snapshot or self.body not in snapshot[keys.JOINTS].positions:
+        q = joints_of(snapshot, self.body)
+        if q is None:
             return Contribution()
-        q = np.asarray(snapshot[keys.JOINTS].positions[self.body], float)
         target = np.asarray(snapshot[keys.SCENE].target.pose.position, float)
         e = self.error(q, target)
         j = self.model.frame_jacobian(q, self.frame)[:3, self.arm]
@@ -59,5 +59,4 @@ class RobotIK:
         lower, upper = self.model.lower[self.arm] + self.margin, self.model.upper[self.arm] - self.margin
         dq[(qa >= upper) & (dq > 0)] = 0.0  # the barrier: never push a joint past its limit
         dq[(qa <= lower) & (dq < 0)] = 0.0
-        requests = dq / snapshot.delta_or
-        return Contribution({keys.JOINT_MOTION(self.body): m.JointMotion(deltas={n: float(v) for n, v in zip(self.names, requests)})})
+        return joint_request(self.body, self.names, dq, snapshot.delta_or)
