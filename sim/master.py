@@ -83,8 +83,7 @@ class Master:
         self._wanted_now: list[tuple[int, str]] = []
         self._last_payload: dict[str, bytes] = {}
         self._lock = threading.Lock()
-        self._inbox: dict[tuple[int, str], m.Contribution] = {}
-        self._payloads: dict[tuple[int, str], bytes] = {}
+        self._inbox: dict[tuple[int, str], tuple[m.Contribution, bytes]] = {}  # (tick, agent) -> (message, its bytes)
         self._requests: list[m.ControlRequest] = []
         self._samples: dict[str, m.DeviceSample] = {}
         self._since_latch: dict[str, int] = {}
@@ -125,8 +124,7 @@ class Master:
             slot = (msg.tick, owner)
             if slot in self._inbox:
                 return  # a duplicate
-            self._inbox[slot] = msg
-            self._payloads[slot] = payload
+            self._inbox[slot] = (msg, payload)
         if self.barrier.arrive((owner, msg.tick)):
             self._on_progress()
 
@@ -267,13 +265,12 @@ class Master:
         self.store.put(keys.TICK, tick, express=True)
         return finished
 
-    def _close_tick(self, t: int, got: list[m.Contribution], applied: list[m.Applied], late: list[str]) -> None:
-        """Step 6: file the ledger, combine in order, step the world."""
-        with self._lock:
-            raws = [msgspec.Raw(self._payloads.pop((a.tick, a.agent))) for a in applied]
-        self.bus.put(keys.LEDGER, m.Ledger(tick=t, contributions=raws), express=True)
-        self.world.apply(combine(got, self.control))
-        self._applied, self._late = applied, late
+    def _close_tick(self, t: int, got: list[tuple[m.Contribution, bytes]], late: list[str]) -> None:
+        """Step 6: file the ledger (the contributions in the order applied, as received), combine, step the world."""
+        self.bus.put(keys.LEDGER, m.Ledger(tick=t, contributions=[msgspec.Raw(p) for _c, p in got]), express=True)
+        contributions = [c for c, _p in got]
+        self.world.apply(combine(contributions, self.control))
+        self._applied, self._late = [m.Applied(c.agent, c.tick) for c in contributions], late
 
     def _sorted_versions(self) -> dict[str, int]:
         """The versions, sorted by key (so their order never depends on publication order)."""
@@ -314,7 +311,7 @@ class Master:
                     with self._lock:
                         got = [self._inbox.pop(slot) for slot in self._wanted_now if slot in self._inbox]
                     late = list(self.schedule.late.get(t, [])) if self.schedule is not None else []
-                    self._close_tick(t, got, [m.Applied(c.agent, c.tick) for c in got], late)
+                    self._close_tick(t, got, late)
                     self._open = None
                     self._next = t + 1
                 if not self._recorder_caught_up(self._next):
@@ -342,7 +339,7 @@ class Master:
                 waited = self.clock() - self._opened_at
                 if self._stop.is_set():
                     if self._open is not None:  # close the open tick with nothing applied
-                        self._close_tick(self._open, [], [], [])
+                        self._close_tick(self._open, [], [])
                         self._next, self._open = self._open + 1, None
                     self._open_tick(self._next)  # the stop tick
                     self._finished.set()
@@ -372,11 +369,10 @@ class Master:
             with self._lock:  # whatever has arrived: oldest tick first, then the fixed order
                 slots = sorted((s for s in self._inbox if s[0] <= t), key=lambda s: (s[0], rank.get(s[1], 1 << 30)))
                 got = [self._inbox.pop(s) for s in slots]
-            arrived = {(c.tick, c.agent) for c in got}
-            late = [name for name in self._due if (t, name) not in arrived]
+            late = [name for name in self._due if (t, name) not in slots]
             if late:
                 self.bus.put(keys.LATE, m.Late(tick=t, agents=late))
-            self._close_tick(t, got, [m.Applied(c.agent, c.tick) for c in got], late)
+            self._close_tick(t, got, late)
             next_end = max(next_end + period, self.clock())
             t += 1
 
