@@ -87,11 +87,16 @@ class Bus:
             self._publishers[key.name] = pub
         return pub
 
-    def put(self, key: Key, msg: m.Message, express: bool = False) -> bytes:
-        """Publish ``msg`` on ``key``; returns the encoded bytes."""
+    @staticmethod
+    def encode(key: Key, msg: m.Message) -> bytes:
+        """The bytes of ``msg``, which must be of ``key``'s type."""
         if not isinstance(msg, key.type):
             raise TypeError(f"{key.name} carries {key.type.__name__}, got {type(msg).__name__}")
-        payload = codec.encode(msg)
+        return codec.encode(msg)
+
+    def put(self, key: Key, msg: m.Message, express: bool = False) -> bytes:
+        """Publish ``msg`` on ``key``; returns the encoded bytes."""
+        payload = self.encode(key, msg)
         self.publisher(key, express).put(payload, attachment=self._attachment)
         return payload
 
@@ -250,9 +255,7 @@ class Store:
 
     def put(self, key: Key, msg: m.Message, express: bool = False) -> bytes:
         """Store, then publish: whoever has seen the value can also query it."""
-        if not isinstance(msg, key.type):
-            raise TypeError(f"{key.name} carries {key.type.__name__}, got {type(msg).__name__}")
-        payload = codec.encode(msg)
+        payload = self._bus.encode(key, msg)
         with self._lock:
             self._latest[key.name] = payload
         self._bus.put_raw(key, payload, express)
