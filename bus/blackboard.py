@@ -255,7 +255,7 @@ class Store:
 
     def put(self, key: Key, msg: m.Message, express: bool = False) -> bytes:
         """Store, then publish: whoever has seen the value can also query it."""
-        payload = self._bus.encode(key, msg)
+        payload = Bus.encode(key, msg)
         with self._lock:
             self._latest[key.name] = payload
         self._bus.put_raw(key, payload, express)

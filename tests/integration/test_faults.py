@@ -115,10 +115,18 @@ def test_foreign_malformed_messages_are_rejected_and_the_run_completes(tmp_path:
     run = start_in_thread(path, out, rec)
     head = f"ardoise/{run.run_id}/"
     conf = zenoh_config(BusConfig(connect=[run.endpoint]))
-    first_tick = threading.Event()
+    seen = threading.Condition()
+    ticks: list[int] = []
+
+    def on_tick(sample: zenoh.Sample) -> None:
+        with seen:
+            ticks.append(codec.decode(keys.TICK, sample.payload.to_bytes()).tick)
+            seen.notify_all()
+
     with zenoh.open(conf) as s:
-        sub = s.declare_subscriber(head + "tick", lambda sample: first_tick.set())
-        assert first_tick.wait(60), "the run never ticked"
+        sub = s.declare_subscriber(head + "tick", on_tick)
+        with seen:
+            assert seen.wait_for(lambda: ticks, 60), "the run never ticked"
         # late join: the latest value of every blackboard key
         latest = {str(r.ok.key_expr)[len(head):]: r.ok.payload.to_bytes() for r in s.get(head + "**", timeout=5) if r.ok}
         assert {"world/scene", "tick", "control/state"} <= set(latest)
@@ -130,6 +138,9 @@ def test_foreign_malformed_messages_are_rejected_and_the_run_completes(tmp_path:
         s.put(head + "agent/attraction/contribution", forged, attachment=att)
         s.put(head + "world/poses", b'{"schema":"Poses/1","tick":5,"poses":{"body":{"position":[1e999,0,0]}}}', attachment=att)
         s.put(head + "control/request", b'{"schema":"ControlRequest/1","tick":1,"sender":"x","agent":"nobody","rate":2}', attachment=att)
+        with seen:
+            injected_at = ticks[-1]
+            assert seen.wait_for(lambda: ticks[-1] >= injected_at + 20, 60), "the run stopped after the garbage"
         sub.undeclare()
     run.stop.set()  # the test has what it needs: stop the run (Ctrl-C path)
     result = run.join()
@@ -143,7 +154,7 @@ def test_foreign_malformed_messages_are_rejected_and_the_run_completes(tmp_path:
     assert "Number out of range" in texts or "finite" in texts
     assert "unknown agent 'nobody'" in texts
     assert all(x["writer"] != "attraction" for x in rejected)
-    assert [json.loads(x.payload)["tick"] for x in r.topic("tick")][-1] > 10
+    assert [json.loads(x.payload)["tick"] for x in r.topic("tick")][-1] >= injected_at + 20  # it went on
 
 
 def test_undeclared_writes_and_failing_steps_are_recorded_not_fatal(tmp_path: Path, out: Path) -> None:
