@@ -3,6 +3,12 @@
 Like Khatib's attractive potential it ignores the environment; its request on
 the leading body is the remaining position and orientation error, in units of
 Δ_pos and Δ_or (so one full Δ step when far away, the exact remainder near).
+
+For an articulated leader with a ``sight`` goal (a manikin or a camera robot that
+must see the target) the paper's version applies: turn θ so that the floor
+projection of y_m is collinear with that of u, and bring (x, y) as close to the
+target's floor projection as ``standoff_m`` allows (the distance at which the
+target can be seen within the head's limits; 0 goes right under it).
 """
 
 from __future__ import annotations
@@ -14,13 +20,17 @@ from ardoise.agents.geometry import leader_pose, rotation_error, toward
 from ardoise.bus import keys
 from ardoise.bus import messages as m
 from ardoise.errors import InvalidParameter
+from ardoise.sim.rotations import quat_to_matrix
 
 
 class Attraction:
     reads = (keys.SCENE, keys.POSES, keys.CONTROL)
     writes = (keys.LEADER_MOTION,)
 
-    def __init__(self, gain: float = 1.0, orientation_gain: float = 1.0) -> None:
+    def __init__(self, gain: float = 1.0, orientation_gain: float = 1.0, standoff_m: float = 0.0) -> None:
+        if not 0.0 <= standoff_m < 100.0:
+            raise InvalidParameter(f"standoff_m must be in [0, 100) m, got {standoff_m}")
+        self.standoff_m = standoff_m
         if not 0.0 < gain <= 10.0:
             raise InvalidParameter(f"gain must be in (0, 10], got {gain}")
         if not 0.0 <= orientation_gain <= 10.0:
@@ -33,7 +43,10 @@ class Attraction:
         pose = leader_pose(scene, snapshot[keys.POSES])
         target = scene.target.pose
         dp = np.asarray(target.position) - np.asarray(pose.position)
-        dr = rotation_error(pose.orientation, target.orientation)
+        if scene.target.goal == "sight":
+            dp, dr = self.facing(dp, pose)
+        else:
+            dr = rotation_error(pose.orientation, target.orientation)
         return Contribution(
             {
                 keys.LEADER_MOTION: m.Motion(
@@ -42,3 +55,15 @@ class Attraction:
                 )
             }
         )
+
+    def facing(self, dp: np.ndarray, pose: m.Pose) -> tuple[np.ndarray, np.ndarray]:
+        """(position, rotation) errors that bring the base to ``standoff_m`` from the
+        target's floor projection, its forward axis y_m toward it."""
+        flat = np.array([dp[0], dp[1], 0.0])
+        d = float(np.linalg.norm(flat))
+        if d < 1e-9:
+            return np.zeros(3), np.zeros(3)
+        u = flat / d
+        forward = quat_to_matrix(pose.orientation)[:, 0]  # the base's +x is the manikin's (and robot's) forward at θ = 0
+        yaw = float(np.arctan2(forward[0] * u[1] - forward[1] * u[0], forward @ u))
+        return u * (d - self.standoff_m), np.array([0.0, 0.0, yaw])

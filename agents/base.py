@@ -31,12 +31,15 @@ from ardoise.errors import MissingKey, UndeclaredWrite
 class Snapshot(Mapping[Key, Any]):
     """The blackboard as of one tick: read-only, keyed by registry keys."""
 
-    __slots__ = ("tick", "_values", "control")
+    __slots__ = ("tick", "_values", "control", "memo")
 
-    def __init__(self, tick: int, values: Mapping[Key, m.Message], control: m.ControlState | None = None) -> None:
+    def __init__(
+        self, tick: int, values: Mapping[Key, m.Message], control: m.ControlState | None = None, memo: Mapping[str, float] | None = None
+    ) -> None:
         self.tick = tick
         self._values = dict(values)
         self.control = control
+        self.memo: Mapping[str, float] = dict(memo or {})  # the agent's own state: the memo of its last applied step
 
     def __getitem__(self, key: Key) -> Any:
         try:
@@ -71,12 +74,14 @@ class Snapshot(Mapping[Key, Any]):
 
 
 class Contribution(Mapping[Key, m.Motion]):
-    """What an agent asks for at one tick: a value per written key."""
+    """What an agent asks for at one tick: a value per written key, and optionally a
+    ``memo`` of its own state that its next step will find in ``snapshot.memo``."""
 
-    __slots__ = ("_values",)
+    __slots__ = ("_values", "memo")
 
-    def __init__(self, values: Mapping[Key, m.Motion] | None = None) -> None:
+    def __init__(self, values: Mapping[Key, m.Motion] | None = None, memo: Mapping[str, float] | None = None) -> None:
         self._values = dict(values or {})
+        self.memo = {k: float(v) for k, v in sorted((memo or {}).items())}
 
     def __getitem__(self, key: Key) -> m.Motion:
         return self._values[key]
@@ -88,7 +93,8 @@ class Contribution(Mapping[Key, m.Motion]):
         return len(self._values)
 
     def __repr__(self) -> str:
-        return f"Contribution({ {k.name: v for k, v in self._values.items()} })"
+        memo = f", memo={self.memo}" if self.memo else ""
+        return f"Contribution({ {k.name: v for k, v in self._values.items()} }{memo})"
 
     def check(self, agent: str, writes: tuple[Key, ...]) -> None:
         """Raise :class:`UndeclaredWrite` if this touches a key not in ``writes``."""
@@ -103,7 +109,7 @@ class Contribution(Mapping[Key, m.Motion]):
 
     def to_message(self, agent: str, tick: int) -> m.Contribution:
         deltas = {k.name: v for k, v in sorted(self._values.items(), key=lambda kv: kv[0].name)}
-        return m.Contribution(tick=tick, agent=agent, deltas=deltas)
+        return m.Contribution(tick=tick, agent=agent, deltas=deltas, memo=self.memo)
 
 
 @runtime_checkable

@@ -14,6 +14,7 @@ BUILTIN = {
     "operator": "ardoise.agents.operator:Operator",
     "head_orientation": "ardoise.agents.head_orientation:HeadOrientation",
     "robot_ik": "ardoise.agents.robot_ik:RobotIK",
+    "visibility": "ardoise.agents.visibility:Visibility",
     "idle": "ardoise.agents.simple:Idle",
     "constant": "ardoise.agents.simple:Constant",
 }

@@ -56,7 +56,10 @@ class AgentRunner:
         self.name = name
         self.agent = agent
         self.kind = kind or f"{type(agent).__module__}:{type(agent).__qualname__}"
+        self._memo_key = keys.AGENT_MEMO(name)
         self._reads = reads_of(agent)
+        if self._memo_key not in self._reads:
+            self._reads = (*self._reads, self._memo_key)  # its own state, always
         self._history: dict[str, dict[int, Any]] = {k.name: {} for k in self._reads}
         self._order: dict[str, deque[int]] = {k.name: deque() for k in self._reads}
         self._pending: deque[m.Tick] = deque()
@@ -106,7 +109,8 @@ class AgentRunner:
             if msg is None:
                 return None  # that version has not arrived yet
             values[key] = msg
-        return Snapshot(tick.tick, values, values.get(keys.CONTROL))
+        memo = values.pop(self._memo_key, None)
+        return Snapshot(tick.tick, values, values.get(keys.CONTROL), memo.values if memo is not None else None)
 
     def _drain(self) -> None:
         while self._pending:

@@ -84,6 +84,7 @@ JOINTS = Key("world/joints", m.Joints, blackboard=True)
 CONTROL = Key("control/state", m.ControlState, blackboard=True)
 INPUT = KeyFamily("input/{}", m.Input, blackboard=True)
 MOCAP_INPUT = KeyFamily("input/{}/frame", m.MocapInput, blackboard=True)
+AGENT_MEMO = KeyFamily("agent/{}/memo", m.AgentMemo, blackboard=True)  # written by the sim from the agent's memo
 
 # --- what agents write: motions of bodies, inside their contributions ---
 LEADER_MOTION = Key("motion/leader", m.Motion)
@@ -112,7 +113,7 @@ LATENCY = KeyFamily("diag/latency/{}", m.Latency, deterministic=False)
 LOG = KeyFamily("diag/log/{}", m.LogLine, deterministic=False)
 
 KEYS: tuple[Key, ...] = (LEADER_MOTION, SCENE, POSES, COLLISION, JOINTS, CONTROL, TICK, OUTCOME, LEDGER, CONTROL_REQUEST, RECORDER_ACK, STALL, LATE, DROPS)
-FAMILIES: tuple[KeyFamily, ...] = (MOTION, JOINT_MOTION, INPUT, MOCAP_INPUT, CONTRIBUTION, DEVICE, MOCAP, AGENT_INFO, REJECTED, LATENCY, LOG)
+FAMILIES: tuple[KeyFamily, ...] = (MOTION, JOINT_MOTION, INPUT, MOCAP_INPUT, AGENT_MEMO, CONTRIBUTION, DEVICE, MOCAP, AGENT_INFO, REJECTED, LATENCY, LOG)
 
 
 def lookup(name: str) -> Key:

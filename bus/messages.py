@@ -12,6 +12,8 @@ time appears only in diagnostics (``diag/*``), never in anything replay compares
 from __future__ import annotations
 
 import math
+from typing import Literal
+
 import msgspec
 
 Vec3 = tuple[float, float, float]
@@ -85,9 +87,20 @@ class Body(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
 
 
 class Target(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    """The goal of the run.
+
+    ``goal: pose``: the leader (or, for an articulated leader, its frame ``frame``)
+    comes within ``tolerance_m`` of the target's position and ``tolerance_rad`` of
+    its orientation. ``goal: sight``: the leader's viewpoint (the manikin's eyes,
+    the robot's camera) sees the target: nothing cuts the segment from the eye to
+    it, and the vision axis is within ``tolerance_rad`` of it.
+    """
+
     pose: Pose
     tolerance_m: float = 0.02  # position tolerance to call the goal reached [m]
     tolerance_rad: float | None = 0.1  # orientation tolerance [rad]; None ignores orientation
+    goal: Literal["pose", "sight"] = "pose"
+    frame: str = ""  # goal pose: the articulated leader's frame that must reach the target ("": its base)
 
     def __post_init__(self) -> None:
         _finite("tolerance_m", (self.tolerance_m,))
@@ -95,7 +108,7 @@ class Target(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
             _finite("tolerance_rad (None ignores orientation)", (self.tolerance_rad,))
 
 
-class Scene(Message, frozen=True, tag="Scene/1"):
+class Scene(Message, frozen=True, tag="Scene/2"):
     """The static description of the world: bodies, the leading body, the target."""
 
     name: str
@@ -165,16 +178,34 @@ class JointMotion(msgspec.Struct, frozen=True, tag="joints", forbid_unknown_fiel
 Delta = Motion | JointMotion
 
 
-class Contribution(Message, frozen=True, tag="Contribution/1"):
+class Contribution(Message, frozen=True, tag="Contribution/2"):
     """What agent ``agent`` asks for at ``tick``, by written key (sorted).
 
+    ``memo`` is the agent's own state for its next step (e.g. the visibility
+    agent's cone width): the master puts it on the blackboard as
+    ``agent/<name>/memo`` when it applies the contribution, so it is recorded,
+    replayed and given back to a restarted agent like any other state.
     ``error`` is set, and ``deltas`` empty, when its step failed or was rejected:
     the barrier still closes and the run goes on.
     """
 
     agent: str
     deltas: dict[str, Delta] = {}
+    memo: dict[str, float] = {}
     error: str = ""
+
+    def __post_init__(self) -> None:
+        _finite("memo", tuple(self.memo.values()))
+
+
+class AgentMemo(Message, frozen=True, tag="AgentMemo/1"):
+    """An agent's own state as of ``tick``: the ``memo`` of its last applied contribution."""
+
+    agent: str
+    values: dict[str, float]
+
+    def __post_init__(self) -> None:
+        _finite("values", tuple(self.values.values()))
 
 
 # --- device input --------------------------------------------------------------

@@ -101,6 +101,7 @@ class Master:
         self._due: list[str] = []
         self._applied: list[m.Applied] = []
         self._late: list[str] = []
+        self._memos: dict[str, dict[str, float]] = {}  # agent -> memo of its last applied contribution, not yet published
         self._opened_at = clock()
         self._last_tick = config.max_ticks
         self._world_version = -1
@@ -245,6 +246,9 @@ class Master:
             scene = self.schedule.scene if self.schedule is not None else codec.encode(self.world.scene)
             self._publish(keys.SCENE, payload=scene)
         self._latch(t)
+        for agent in sorted(self._memos):  # agents' own state, as of the step that applied it
+            self._publish(keys.AGENT_MEMO(agent), m.AgentMemo(tick=t, agent=agent, values=self._memos[agent]))
+        self._memos = {}
         if self.world.version != self._world_version:
             self._world_version = self.world.version
             self._publish(keys.POSES, self.world.poses(t))
@@ -270,6 +274,9 @@ class Master:
         self.bus.put(keys.LEDGER, m.Ledger(tick=t, contributions=[msgspec.Raw(p) for _c, p in got]), express=True)
         contributions = [c for c, _p in got]
         self.world.apply(combine(contributions, self.control))
+        for c in contributions:
+            if c.memo:
+                self._memos[c.agent] = c.memo
         self._applied, self._late = [m.Applied(c.agent, c.tick) for c in contributions], late
 
     def _sorted_versions(self) -> dict[str, int]:

@@ -35,18 +35,18 @@ class SkinCollision:
             geometry = fcl_geometry(b.shape)
             obj = fcl.CollisionObject(geometry, fcl_transform(b.pose))
             self._others.append((b.name, obj, isinstance(geometry, fcl.BVHModel), _bound(b.shape, b.pose)))
-        self._radii = [_part_radius(g) for g in body.part_geometries]
+        self._radii = np.array([_part_radius(g) for g in body.part_geometries], float)
 
     def _pairs(self, q: ArrayLike, horizon_m: float):  # type: ignore[no-untyped-def]
         skin = self.body.collision_objects(np.asarray(q, float))
-        for (_frame, part), radius in zip(skin, self._radii):
-            centre = np.asarray(part.getTranslation(), float)
-            for name, obj, surface, distance_to in self._others:
-                bound = distance_to(centre) - radius
-                if bound > horizon_m:
-                    yield name, bound, False  # a lower bound: farther than anything that matters
-                else:
-                    yield (name, *pair_distance(part, obj, surface, True))
+        centres = np.array([part.getTranslation() for _frame, part in skin], float)
+        for name, obj, surface, distance_to in self._others:
+            bounds = distance_to(centres) - self._radii
+            near = bounds <= horizon_m
+            for i in np.flatnonzero(near):
+                yield (name, *pair_distance(skin[i][1], obj, surface, True))
+            if not near.all():  # the others are farther than anything that matters: their best lower bound
+                yield name, float(bounds[~near].min()), False
 
     def measure(self, q: ArrayLike) -> CollisionMeasure:
         """Exact: every pair's distance (the clearance reported to people is not a bound)."""
@@ -72,8 +72,8 @@ def _part_radius(geometry) -> float:  # type: ignore[no-untyped-def]
 
 
 def _bound(shape, pose):  # type: ignore[no-untyped-def]
-    """A function giving a lower bound of the distance from a point to the obstacle [m]:
-    exact for a box (the point clamped into it), through a bounding sphere otherwise."""
+    """A function giving, for points (n, 3), lower bounds of their distances to the obstacle [m]:
+    exact for a box (each point clamped into it), through a bounding sphere otherwise."""
     from ardoise.bus.messages import Box, Mesh, Sphere
     from ardoise.sim.rotations import quat_to_matrix
 
@@ -82,19 +82,25 @@ def _bound(shape, pose):  # type: ignore[no-untyped-def]
     if isinstance(shape, Box):
         half = np.asarray(shape.size, float) / 2
 
-        def to_box(p: np.ndarray) -> float:
-            local = rotation.T @ (p - centre)
-            return float(np.linalg.norm(local - np.clip(local, -half, half)))
+        def to_box(p: np.ndarray) -> np.ndarray:
+            local = (p - centre) @ rotation  # each row: rotation.T @ (p - centre)
+            return np.linalg.norm(local - np.clip(local, -half, half), axis=1)
 
         return to_box
     if isinstance(shape, Sphere):
         radius = shape.radius
-    elif isinstance(shape, Cylinder):
-        radius = math.hypot(shape.radius, shape.length / 2)
+    elif isinstance(shape, Cylinder):  # inside the capsule around its axis: distance to the axis segment
+        axis, h, r = rotation[:, 2], shape.length / 2, shape.radius
+
+        def to_cylinder(p: np.ndarray) -> np.ndarray:
+            t = np.clip((p - centre) @ axis, -h, h)
+            return np.linalg.norm(p - centre - t[:, None] * axis, axis=1) - r
+
+        return to_cylinder
     elif isinstance(shape, Mesh) and shape.vertices:
         v = np.asarray(shape.vertices, float) @ rotation.T + centre
         centre = (v.min(axis=0) + v.max(axis=0)) / 2
         radius = float(np.linalg.norm(v - centre, axis=1).max())
     else:
-        return lambda p: -math.inf  # unknown: never skipped
-    return lambda p: float(np.linalg.norm(p - centre)) - radius
+        return lambda p: np.full(len(p), -math.inf)  # unknown: never skipped
+    return lambda p: np.linalg.norm(p - centre, axis=1) - radius

@@ -43,6 +43,7 @@ class World:
             self._collision = CollisionWorld(scene) if scene.bodies else None
             self._skin = None
         self._cached: tuple[tuple, m.Collision] | None = None
+        self._sightline = None  # built on the first sight-goal check
         self.version = 0  # bumped whenever a body moves
         self.path_length_m = 0.0
         self.min_clearance_m = math.inf
@@ -135,20 +136,48 @@ class World:
             self.min_clearance_m = min(self.min_clearance_m, c.clearance_m)
 
     def errors(self) -> tuple[float, float]:
-        """Distance [m] and angle [rad] from the leader to the target."""
+        """Distance [m] and angle [rad] from the leader (or its goal frame) to the target.
+
+        For a ``sight`` goal, the distance is from the eye to the target and the
+        angle is between the vision axis and the direction to the target."""
         if self.leader not in self._position and self.leader not in self._articulated:
             return 0.0, 0.0
-        target = self.scene.target.pose
+        target = self.scene.target
+        art = self._articulated.get(self.leader)
+        goal = np.array(target.pose.position)
+        if art is not None and target.goal == "sight":
+            eye = art.body.sight(art.q)
+            u = goal - eye.position
+            d = float(np.linalg.norm(u))
+            return d, float(np.arccos(np.clip(u @ eye.axis / d, -1.0, 1.0))) if d > 0 else 0.0
+        if art is not None and target.frame:
+            f = art.body.frame_pose(art.q, target.frame)
+            return float(np.linalg.norm(f.position - goal)), angle_between_quats(tuple(f.quaternion.tolist()), target.pose.orientation)
         pose = self.pose(self.leader)
-        d = float(np.linalg.norm(np.array(pose.position) - np.array(target.position)))
-        a = angle_between_quats(pose.orientation, target.orientation)
+        d = float(np.linalg.norm(np.array(pose.position) - goal))
+        a = angle_between_quats(pose.orientation, target.pose.orientation)
         return d, a
+
+    def sight_blocked(self) -> list[str]:
+        """The bodies cutting the segment from the leader's eye to the target (sight goals)."""
+        art = self._articulated.get(self.leader)
+        if art is None:
+            return []
+        if self._sightline is None:
+            from ardoise.sim.sightline import Sightline
+
+            self._sightline = Sightline(self.scene)
+        eye = art.body.sight(art.q).position
+        poses = {n: self.pose(n) for n in self._position}
+        return self._sightline.blocked(eye, np.array(self.scene.target.pose.position), poses)
 
     def reached(self) -> bool:
         if self.leader not in self._position and self.leader not in self._articulated:
             return False
         d, a = self.errors()
         t = self.scene.target
+        if t.goal == "sight":
+            return (t.tolerance_rad is None or a <= t.tolerance_rad) and not self.sight_blocked()
         return d <= t.tolerance_m and (t.tolerance_rad is None or a <= t.tolerance_rad)
 
     def outcome(self, ticks: int) -> m.Outcome:

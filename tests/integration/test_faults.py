@@ -148,7 +148,7 @@ def test_foreign_malformed_messages_are_rejected_and_the_run_completes(tmp_path:
     r = read(rec)
     rejected = [json.loads(x.payload) for x in r.records if x.topic.startswith("diag/rejected/")]
     texts = " | ".join(f"{x['writer']}: {x['expected']} / {x['got']}" for x in rejected)
-    assert "intruder: a JSON Contribution/1 message" in texts
+    assert "intruder: a JSON Contribution/2 message" in texts
     assert "schema version '9'" in texts
     assert "a contribution written by attraction" in texts
     assert "Number out of range" in texts or "finite" in texts

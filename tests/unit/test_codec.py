@@ -49,7 +49,7 @@ shapes = st.one_of(
     ),
 )
 bodies = st.builds(m.Body, name=names, shape=shapes, pose=poses, static=st.booleans())
-targets = st.builds(m.Target, pose=poses, tolerance_m=positive, tolerance_rad=positive)
+targets = st.builds(m.Target, pose=poses, tolerance_m=positive, tolerance_rad=positive, goal=st.sampled_from(["pose", "sight"]), frame=st.sampled_from(["", "eye"]))
 motions = st.one_of(
     st.builds(m.Motion, translation=vec3, rotation=vec3),
     st.builds(m.JointMotion, deltas=st.dictionaries(names, finite, max_size=3)),
@@ -77,7 +77,7 @@ mocap_frames = st.builds(
     occluded=st.lists(names, max_size=2),
 )
 contributions = st.builds(
-    m.Contribution, tick=ticks, agent=names, deltas=st.dictionaries(names, motions, max_size=2), error=names
+    m.Contribution, tick=ticks, agent=names, deltas=st.dictionaries(names, motions, max_size=2), memo=st.dictionaries(names, finite, max_size=2), error=names
 )
 STRATEGIES: dict[type, st.SearchStrategy] = {
     m.Scene: st.builds(m.Scene, tick=ticks, name=names, leader=names, bodies=st.lists(bodies, max_size=3), target=targets),
@@ -87,6 +87,7 @@ STRATEGIES: dict[type, st.SearchStrategy] = {
         m.Collision, tick=ticks, in_collision=st.booleans(), penetration_m=finite, clearance_m=finite, contacts=st.lists(names, max_size=3)
     ),
     m.Contribution: contributions,
+    m.AgentMemo: st.builds(m.AgentMemo, tick=ticks, agent=names, values=st.dictionaries(names, finite, max_size=3)),
     m.DeviceSample: samples,
     m.Input: st.builds(m.Input, tick=ticks, sample=samples),
     m.MocapFrame: mocap_frames,
@@ -234,7 +235,7 @@ def test_scene_ignoring_orientation_round_trips() -> None:
 
 def test_ledger_keeps_raw_contributions_byte_for_byte() -> None:
     """A Ledger carries each contribution's bytes verbatim, whitespace included."""
-    raw = b'{ "schema": "Contribution/1", "agent": "a", "tick": 2 }'
+    raw = b'{ "schema": "Contribution/2", "agent": "a", "tick": 2 }'
     back = codec.decode(keys.LEDGER, codec.encode(m.Ledger(tick=2, contributions=[msgspec.Raw(raw)])))
     assert bytes(back.contributions[0]) == raw
 

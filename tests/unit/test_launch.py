@@ -153,7 +153,7 @@ def test_unknown_agent_kind(folder: Path) -> None:
     message, path = error_of(folder, LAUNCH.replace("kind: attraction", "kind: attractor"))
     assert message == (
         f"{path}:8: field `agents[1].kind`: unknown agent kind 'attractor': "
-        "expected one of attraction, constant, head_orientation, idle, operator, repulsion, robot_ik or module:Class"
+        "expected one of attraction, constant, head_orientation, idle, operator, repulsion, robot_ik, visibility or module:Class"
     )
 
 
@@ -205,6 +205,7 @@ def test_invalid_yaml(folder: Path) -> None:
         ("tick_hz: 50", "tick_hz: 0", "tick_hz", 3, "must be > 0, got 0.0"),
         ("tick_hz: 50", "tick_hz: 50\nmax_ticks: 0", "max_ticks", 4, "must be >= 1, got 0"),
         ("tick_hz: 50", "tick_hz: 50\ndelta_pos: -0.1", "delta_pos", 4, "must be > 0, got -0.1"),
+        ("tick_hz: 50", "tick_hz: 50\nseed: -3", "seed", 4, "must be an integer >= 0 (0: the scene's start as written), got -3"),
         ("run: ball", "run: 'a b'", "run", 1, "must be letters, digits, '-' or '_', got 'a b'"),
         ("name: attraction", "name: 'at/tr'", "agents[1].name", 7, "must be letters, digits, '-' or '_', got 'at/tr'"),
         ("name: pad", "name: ''", "devices[0].name", 12, "must be letters, digits, '-' or '_', got ''"),

@@ -134,3 +134,28 @@ def test_foreign_and_stale_inputs_are_rejected() -> None:
     assert "one for agent 'z'" in text
     assert "expected seq > 5 (strictly increasing), got seq 4" in text
     assert len(bus.rejected) == 3
+
+
+class MemoBus(FakeBus):
+    """Answers each tick with a contribution whose memo counts the ticks it has seen."""
+
+    def _publish(self, key: keys.Key, payload: bytes) -> None:
+        self.published.append((key.name, payload))
+        if key is keys.TICK and self.master is not None:
+            tick = codec.decode(keys.TICK, payload)
+            for agent in tick.due:
+                c = m.Contribution(tick=tick.tick, agent=agent, memo={"seen": float(tick.tick)})
+                self.master._on_contribution(keys.CONTRIBUTION(agent), c, agent, codec.encode(c))
+
+
+def test_an_agent_memo_goes_on_the_blackboard_at_the_next_tick() -> None:
+    """A contribution's memo becomes agent/<name>/memo, versioned at the tick after it was applied."""
+    bus = MemoBus()
+    cfg = MasterConfig(max_ticks=5, agents=[("a", 1, False)], stop_on_goal=False)
+    master = Master(bus, cfg, World(SCENE))  # type: ignore[arg-type]
+    bus.master = master
+    master.run()
+    memos = [codec.decode(keys.AGENT_MEMO("a"), p) for k, p in bus.published if k == "agent/a/memo"]
+    assert [(x.tick, x.values["seen"]) for x in memos] == [(t, float(t - 1)) for t in range(1, 6)]
+    ticks = [codec.decode(keys.TICK, p) for k, p in bus.published if k == "tick"]
+    assert "agent/a/memo" not in ticks[0].versions and ticks[3].versions["agent/a/memo"] == 3

@@ -191,7 +191,7 @@ def test_final_tick_arrival_order_does_not_change_the_file(tmp_path: Path) -> No
 
 def test_ledger_contributions_are_filed_byte_for_byte(tmp_path: Path) -> None:
     """Contributions unpacked from the ledger land on agent/<name>/contribution with the agent's exact bytes."""
-    odd = b'{"schema": "Contribution/1", "agent": "attraction", "deltas": {}, "tick": 2}'  # not msgspec's spacing
+    odd = b'{"schema": "Contribution/2", "agent": "attraction", "deltas": {}, "tick": 2}'  # not msgspec's spacing
     runs = batches()
     ledger = m.Ledger(tick=2, contributions=[msgspec.Raw(contribution("repulsion", 2)), msgspec.Raw(odd)])
     runs[2] = [i if i[0] != keys.LEDGER.name else item(keys.LEDGER, ledger) for i in runs[2]]
@@ -251,7 +251,7 @@ def test_bad_contribution_in_a_ledger_becomes_a_rejection(tmp_path: Path) -> Non
     rec = read(path)
     [rejected] = rec.topic("diag/rejected/recorder")
     rejection = codec.decode(keys.REJECTED("recorder"), rejected.payload)
-    assert (rejection.key, rejection.got) == ("tick/ledger", "schema version '9' (this build supports Contribution version 1 only)")
+    assert (rejection.key, rejection.got) == ("tick/ledger", "schema version '9' (this build supports Contribution version 2 only)")
     assert contribution("repulsion", 1) in [r.payload for r in rec.topic("agent/repulsion/contribution")]
 
 

@@ -1,0 +1,183 @@
+"""Visibility agent (paper, section 3.2): keep the line of sight to the target free.
+
+The paper's simplified cone C has its vertex between the eyes (or at the
+camera's centre) and its base in the plane orthogonal to u, centred on the
+target; its half-angle ε_c varies. Here it is a python-fcl cone from the eye to
+``stop_m`` short of the target (so the surface the target sits on does not
+count). Its collision measure is the one of the repulsion agent: for every
+obstacle, c_o = max(0, margin − s_o) with s_o the signed distance (clearance,
+or minus the penetration depth); c = Σ c_o. Its gradient over the trunk
+(x, y, θ) and, with ``head``, over the head joints that turn the view (α_b and
+θ_b; the robot's wrist joints for a camera) is taken by central differences;
+the request is the steepest descent in Δ units (a change of one Δ_pos or one
+Δ_or on every variable weighs the same), weighted by c / margin.
+
+The cone width is the agent's own state, kept on the blackboard as its memo
+(``agent/<name>/memo``, ``cone_rad``): when the vision axis y_s is inside the
+cone (angle(y_s, u) ≤ ε_c) the cone widens by ``widen_deg`` a step, up to
+``max_deg``; otherwise it narrows by ``narrow_deg``, down to ``min_deg`` (its
+value when the agent starts). A wider free cone is a more comfortable view:
+the target is seen with room around it.
+"""
+
+from __future__ import annotations
+
+import math
+
+import fcl
+import numpy as np
+
+from ardoise.agents.base import Contribution, Snapshot
+from ardoise.agents.geometry import joints_of
+from ardoise.bus import keys
+from ardoise.bus import messages as m
+from ardoise.errors import InvalidParameter
+from ardoise.sim.collision import fcl_geometry, fcl_transform, pair_distance
+from ardoise.sim.models import build
+
+MEMO = "cone_rad"  # the memo entry holding ε_c [rad]
+_Z = np.array([0.0, 0.0, 1.0])
+
+
+def cone_transform(eye: np.ndarray, target: np.ndarray, stop_m: float) -> tuple[float, fcl.Transform] | None:
+    """(length, placement) of a cone with its apex at ``eye`` and its axis toward ``target``,
+    ending ``stop_m`` before it; None when the eye is that close to the target."""
+    vx, vy, vz = (float(c) for c in target - eye)
+    d = math.sqrt(vx * vx + vy * vy + vz * vz)
+    length = d - stop_m
+    if length <= 1e-6:
+        return None
+    ax, ay, az = -vx / d, -vy / d, -vz / d  # fcl's cone has its apex at +z/2: its z axis points back to the eye
+    if az < -1.0 + 1e-12:
+        rot = np.diag([1.0, -1.0, -1.0])
+    else:  # the rotation taking z to a (Rodrigues, with k = z × a)
+        f = 1.0 / (1.0 + az)
+        rot = np.array([[1.0 - ax * ax * f, -ax * ay * f, ax], [-ax * ay * f, 1.0 - ay * ay * f, ay], [-ax, -ay, az]])
+    half = length / 2
+    return length, fcl.Transform(rot, np.array([eye[0] - ax * half, eye[1] - ay * half, eye[2] - az * half]))
+
+
+class Visibility:
+    reads = (keys.SCENE, keys.POSES, keys.JOINTS, keys.CONTROL)
+
+    def __init__(
+        self,
+        body: str = "manikin",
+        model: str = "manikin",
+        min_deg: float = 2.0,
+        max_deg: float = 8.0,
+        widen_deg: float = 0.25,
+        narrow_deg: float = 0.5,
+        margin_m: float = 0.02,
+        stop_m: float = 0.05,
+        gain: float = 1.0,
+        head: bool = True,
+        step_m: float = 1e-3,
+        step_rad: float = 2e-3,
+    ) -> None:
+        if not 0.0 < min_deg <= max_deg < 45.0:
+            raise InvalidParameter(f"cone half-angles must satisfy 0 < min_deg <= max_deg < 45, got min_deg={min_deg}, max_deg={max_deg}")
+        if widen_deg < 0 or narrow_deg < 0:
+            raise InvalidParameter(f"widen_deg and narrow_deg must be >= 0, got {widen_deg}, {narrow_deg}")
+        if margin_m <= 0 or stop_m < 0 or gain <= 0 or step_m <= 0 or step_rad <= 0:
+            raise InvalidParameter(
+                f"margin_m, gain, step_m, step_rad must be > 0 and stop_m >= 0, got {margin_m}, {gain}, {step_m}, {step_rad}, {stop_m}"
+            )
+        self.body, self.margin_m, self.stop_m, self.gain, self.head = body, margin_m, stop_m, gain, head
+        self.min_rad, self.max_rad = math.radians(min_deg), math.radians(max_deg)
+        self.widen_rad, self.narrow_rad = math.radians(widen_deg), math.radians(narrow_deg)
+        self.step_m, self.step_rad = step_m, step_rad
+        self.model = build(model)
+        trunk = self.model.trunk_index.start
+        head_start = self.model.head_index.start
+        # the variables of the gradient: (index in q, finite-difference step, is it a length)
+        self._vars = [(trunk, step_m, True), (trunk + 1, step_m, True), (trunk + 2, step_rad, False)]
+        if head:
+            turning = (head_start, head_start + 2)  # α_b and θ_b (wrist_1 and wrist_3 for the robot)
+            self._vars += [(i, step_rad, False) for i in turning]
+        self._head_names = [self.model.names[i] for i, _h, _l in self._vars[3:]]
+        self.writes = (keys.MOTION(body), keys.JOINT_MOTION(body)) if head else (keys.MOTION(body),)
+        self._scene: m.Scene | None = None
+        self._obstacles: list[tuple[str, fcl.CollisionObject, bool, bool]] = []
+
+    # -- geometry -----------------------------------------------------------------------
+    def _obstacles_of(self, scene: m.Scene, poses: m.Poses) -> list[tuple[str, fcl.CollisionObject, bool, bool]]:
+        if self._scene is not scene and self._scene != scene:  # a cache of a pure function of the scene
+            self._obstacles = []
+            for b in scene.bodies:
+                if b.name == self.body or isinstance(b.shape, m.Articulated):
+                    continue
+                geometry = fcl_geometry(b.shape)
+                curved = isinstance(b.shape, m.Cylinder)
+                self._obstacles.append((b.name, fcl.CollisionObject(geometry, fcl_transform(b.pose)), isinstance(geometry, fcl.BVHModel), curved))
+            self._scene = scene
+        for name, obj, _s, _c in self._obstacles:  # movable bodies where they are now
+            pose = poses.poses.get(name)
+            if pose is not None:
+                obj.setTransform(fcl_transform(pose))
+        return self._obstacles
+
+    def distances(self, q: np.ndarray, target: np.ndarray, half_angle: float, obstacles, exact: bool = True) -> list[float]:  # type: ignore[no-untyped-def]
+        """Signed distance from the cone at ``q`` to each of ``obstacles`` [m] (inf: no cone).
+
+        ``exact=False`` takes one GJK call per pair, which may overestimate a clearance
+        by a little: enough to tell which obstacles are near."""
+        eye = self.model.sight(q).position
+        placed = cone_transform(eye, target, self.stop_m)
+        if placed is None:
+            return [math.inf] * len(obstacles)
+        length, tf = placed
+        cone = fcl.CollisionObject(fcl.Cone(max(length * math.tan(half_angle), 1e-4), length), tf)
+        return [pair_distance(cone, obj, surface, exact)[0] for _name, obj, surface, _curved in obstacles]
+
+    def cone_cost(self, q: np.ndarray, target: np.ndarray, half_angle: float, obstacles) -> float:  # type: ignore[no-untyped-def]
+        """Σ over ``obstacles`` of max(0, margin − signed distance to the cone) [m]."""
+        return sum(max(0.0, self.margin_m - s) for s in self.distances(q, target, half_angle, obstacles))
+
+    def view_angle(self, q: np.ndarray, target: np.ndarray) -> float:
+        """Angle between the vision axis y_s and u, the direction to the target [rad]."""
+        eye = self.model.sight(q)
+        u = target - eye.position
+        n = float(np.linalg.norm(u))
+        return 0.0 if n == 0.0 else float(np.arccos(np.clip(u @ eye.axis / n, -1.0, 1.0)))
+
+    def next_width(self, width: float, angle: float) -> float:
+        """ε_c after one step: wider when y_s is inside the cone, narrower otherwise."""
+        if angle <= width:
+            return min(self.max_rad, width + self.widen_rad)
+        return max(self.min_rad, width - self.narrow_rad)
+
+    # -- the step -----------------------------------------------------------------------
+    def step(self, snapshot: Snapshot) -> Contribution:
+        q = joints_of(snapshot, self.body)
+        if q is None:
+            return Contribution()
+        scene: m.Scene = snapshot[keys.SCENE]
+        target = np.asarray(scene.target.pose.position, float)
+        width = float(snapshot.memo.get(MEMO, self.min_rad))
+        width = min(self.max_rad, max(self.min_rad, width))
+        memo = {MEMO: self.next_width(width, self.view_angle(q, target))}
+        everything = self._obstacles_of(scene, snapshot[keys.POSES])
+        # the finite differences move the cone by millimetres: only obstacles that
+        # are within the margin (plus that) can change the cost
+        rough = self.distances(q, target, width, everything, exact=False)
+        near = [o for o, s in zip(everything, rough) if s < self.margin_m + 0.02]
+        c = self.cone_cost(q, target, width, near) if near else 0.0
+        if c <= 0.0:
+            return Contribution(memo=memo)
+        delta_pos, delta_or = snapshot.delta_pos, snapshot.delta_or
+        v = np.zeros(len(self._vars))
+        for k, (i, h, is_length) in enumerate(self._vars):
+            plus, minus = q.copy(), q.copy()
+            plus[i] += h
+            minus[i] -= h
+            g = (self.cone_cost(plus, target, width, near) - self.cone_cost(minus, target, width, near)) / (2 * h)
+            v[k] = -g * (delta_pos if is_length else delta_or)  # the cost's change for one Δ step
+        n = float(np.linalg.norm(v))
+        if n == 0.0:
+            return Contribution(memo=memo)
+        v *= self.gain * min(4.0, c / self.margin_m) / n
+        values: dict = {keys.MOTION(self.body): m.Motion(translation=(float(v[0]), float(v[1]), 0.0), rotation=(0.0, 0.0, float(v[2])))}
+        if self.head:
+            values[keys.JOINT_MOTION(self.body)] = m.JointMotion(deltas={name: float(d) for name, d in zip(self._head_names, v[3:])})
+        return Contribution(values, memo=memo)
