@@ -4,11 +4,12 @@ Like Khatib's attractive potential it ignores the environment; its request on
 the leading body is the remaining position and orientation error, in units of
 Δ_pos and Δ_or (so one full Δ step when far away, the exact remainder near).
 
-For an articulated leader with a ``sight`` goal (a manikin or a camera robot that
-must see the target) the paper's version applies: turn θ so that the floor
-projection of y_m is collinear with that of u, and bring (x, y) as close to the
-target's floor projection as ``standoff_m`` allows (the distance at which the
-target can be seen within the head's limits; 0 goes right under it).
+For an articulated leader whose goal is to see the target (``sight``) or to
+bring one of its frames to it (a hand, a tool, a camera), the paper's version
+applies to the trunk: turn θ so that the floor projection of y_m is collinear
+with that of u, and bring (x, y) as close to the target's floor projection as
+``standoff_m`` allows (where the target can be seen within the head's limits,
+or reached by the arm; 0 goes right under it). The arm is another agent's.
 """
 
 from __future__ import annotations
@@ -43,7 +44,9 @@ class Attraction:
         pose = leader_pose(scene, snapshot[keys.POSES])
         target = scene.target.pose
         dp = np.asarray(target.position) - np.asarray(pose.position)
-        if scene.target.goal == "sight":
+        leader = next((b for b in scene.bodies if b.name == scene.leader), None)
+        planar = leader is not None and isinstance(leader.shape, m.Articulated)
+        if planar and (scene.target.goal == "sight" or scene.target.frame):
             dp, dr = self.facing(dp, pose)
         else:
             dr = rotation_error(pose.orientation, target.orientation)

@@ -18,6 +18,8 @@ gradient over its trunk (x, y, θ), as in the paper.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ardoise.agents.base import Contribution, Snapshot
@@ -34,13 +36,20 @@ _AXES = np.eye(3)
 
 
 class Repulsion:
-    reads = (keys.SCENE, keys.POSES, keys.JOINTS)
-    writes = (keys.LEADER_MOTION,)
+    reads = (keys.SCENE, keys.POSES, keys.JOINTS, keys.CONTROL)
 
-    def __init__(self, margin_m: float = 0.03, gain: float = 1.0, step_m: float = 1e-3, step_rad: float = 2e-3, rotate: bool = True) -> None:
+    def __init__(
+        self, margin_m: float = 0.03, gain: float = 1.0, step_m: float = 1e-3, step_rad: float = 2e-3, rotate: bool = True, joints: list[str] | None = None, body: str = ""
+    ) -> None:
         if margin_m <= 0 or step_m <= 0 or step_rad <= 0 or gain <= 0:
             raise InvalidParameter(f"margin_m, gain, step_m and step_rad must be > 0, got {margin_m}, {gain}, {step_m}, {step_rad}")
         self.margin_m, self.gain, self.step_m, self.step_rad, self.rotate = margin_m, gain, step_m, step_rad, rotate
+        self.joints = tuple(joints or ())  # articulated leader: joints that move away too (e.g. an arm)
+        if self.joints and not body:
+            raise InvalidParameter("repulsion with joints needs body: the name of the articulated leader whose joints it moves")
+        self.body = body
+        self._moved_cache: dict[tuple[int, int], list[int]] = {}
+        self.writes: tuple = (keys.LEADER_MOTION, keys.JOINT_MOTION(body)) if self.joints else (keys.LEADER_MOTION,)
         self._scene: m.Scene | None = None
         self._world: CollisionWorld | None = None
         self._skin_scene: m.Scene | None = None
@@ -79,32 +88,70 @@ class Repulsion:
         return self._skin_world
 
     def step_articulated(self, snapshot: Snapshot, scene: m.Scene, body: m.Body) -> Contribution:
-        """An articulated leader: the same cost on its skin, the gradient over its trunk (x, y, θ)."""
+        """An articulated leader: the same cost on its skin, the gradient over its trunk
+        (x, y, θ) and the ``joints`` named; the request is the steepest descent in Δ units
+        (one Δ_pos on x or y, one Δ_or on an angle, weigh the same)."""
         q = joints_of(snapshot, body.name)
         if q is None:
             return Contribution()
+        if self.joints and body.name != self.body:
+            raise InvalidParameter(f"repulsion was set up for joints of {self.body!r}, but the leader is {body.name!r}")
         skin = self._skin(scene, body)
-        trunk = skin.body.trunk_index.start
-
-        def cost(dq: np.ndarray) -> float:
-            moved = q.copy()
-            moved[trunk : trunk + 3] += dq
-            return max(0.0, self.margin_m - skin.signed_distance(moved, horizon_m=self.margin_m))
-
-        c = cost(np.zeros(3))
+        variables = self._variables(skin.body)
+        horizon = self.margin_m + 0.01
+        base, pairs = skin.near_pairs(q, horizon, self.margin_m + 0.01)  # per skin part, and the obstacles near each
+        c = max(0.0, self.margin_m - float(base.min()))
         if c <= 0.0:
             return Contribution()
-        steps = (self.step_m, self.step_m, self.step_rad)
-        g = np.array([(cost(_AXES[i] * h) - cost(-_AXES[i] * h)) / (2 * h) for i, h in enumerate(steps)])
+
+        # a finite-difference step moves a part by millimetres: only the parts within the
+        # margin (plus that) can change the cost, and only those the coordinate moves
+        near = set(np.flatnonzero(base < self.margin_m + 0.005).tolist())
+
+        def cost(i: int, h: float, moved: list[int]) -> float:
+            """The cost with q[i] moved by h, recomputing only the ``moved`` parts."""
+            if not moved:
+                return c
+            dq = q.copy()
+            dq[i] += h
+            rest = np.delete(base, moved)
+            s = min(float(rest.min()) if rest.size else math.inf, float(skin.part_distances(dq, horizon, moved, pairs).min()))
+            return max(0.0, self.margin_m - s)
+
+        delta_pos, delta_or = snapshot.delta_pos, snapshot.delta_or
+        v = np.zeros(len(variables))
+        for k, (i, h, is_length) in enumerate(variables):
+            moved = sorted(near if k < 3 else near.intersection(self._moved(skin.body, i)))
+            g = (cost(i, h, moved) - cost(i, -h, moved)) / (2 * h)
+            v[k] = -g * (delta_pos if is_length else delta_or)  # the cost's change for one Δ step
         if not self.rotate:
-            g[2] = 0.0
-        n = float(np.linalg.norm([g[0], g[1], g[2] * self.margin_m]))
+            v[2] = 0.0
+        n = float(np.linalg.norm(v))
         if n == 0.0:
             return Contribution()
-        weight = self.gain * min(4.0, c / self.margin_m)
-        t = (-weight * g[0] / n, -weight * g[1] / n, 0.0)
-        r = (0.0, 0.0, -weight * g[2] * self.margin_m / n)
-        return Contribution({keys.LEADER_MOTION: m.Motion(translation=t, rotation=r)})
+        v *= self.gain * min(4.0, c / self.margin_m) / n
+        values: dict = {keys.LEADER_MOTION: m.Motion(translation=(float(v[0]), float(v[1]), 0.0), rotation=(0.0, 0.0, float(v[2])))}
+        if self.joints:
+            values[keys.JOINT_MOTION(body.name)] = m.JointMotion(deltas={name: float(d) for name, d in zip(self.joints, v[3:])})
+        return Contribution(values)
+
+    def _moved(self, model, index: int) -> list[int]:  # type: ignore[no-untyped-def]
+        """The skin parts joint coordinate ``index`` moves (a cache of a pure function of the model)."""
+        key = (id(model), index)
+        if key not in self._moved_cache:
+            self._moved_cache[key] = model.parts_moved_by(index)
+        return self._moved_cache[key]
+
+    def _variables(self, model) -> list[tuple[int, float, bool]]:  # type: ignore[no-untyped-def]
+        """(index in q, finite-difference step, is it a length) of the trunk and the named joints."""
+        trunk = model.trunk_index.start
+        out = [(trunk, self.step_m, True), (trunk + 1, self.step_m, True), (trunk + 2, self.step_rad, False)]
+        index = {name: i for i, name in enumerate(model.names)}
+        for name in self.joints:
+            if name not in index:
+                raise InvalidParameter(f"repulsion joints: the model has no joint {name!r}; joints: {', '.join(model.names)}")
+            out.append((index[name], self.step_rad, False))  # every named joint is revolute here
+        return out
 
     def step(self, snapshot: Snapshot) -> Contribution:
         scene: m.Scene = snapshot[keys.SCENE]

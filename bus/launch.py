@@ -7,6 +7,7 @@ tick_hz: 100               # sim ticks per second (wall rate too, in realtime)
 max_ticks: 3000
 delta_pos: 0.01            # Δ_pos [m]
 delta_or: 0.02             # Δ_or [rad]
+seed: 0                    # != 0: draw the leader's start within the scene's start_jitter
 scene: scene.yaml          # relative to this file
 agents:
   - {name: repulsion, kind: repulsion, rate: 1}
@@ -126,6 +127,8 @@ def _check(spec: LaunchSpec, source: str, lines: dict) -> None:
     for field in ("delta_pos", "delta_or", "deadline_s"):
         if getattr(spec, field) <= 0:
             raise err((field,), f"must be > 0, got {getattr(spec, field)}")
+    if spec.seed < 0:
+        raise err(("seed",), f"must be an integer >= 0 (0: the scene's start as written), got {spec.seed}")
     if not set(spec.run) <= _NAME_OK or not spec.run:
         raise err(("run",), f"must be letters, digits, '-' or '_', got {spec.run!r}")
     seen: dict[str, int] = {}

@@ -70,7 +70,8 @@ class Mesh(msgspec.Struct, frozen=True, tag="mesh", forbid_unknown_fields=True):
 
 class Articulated(msgspec.Struct, frozen=True, tag="articulated", forbid_unknown_fields=True):
     """A kinematic chain from a model every process builds the same way (``sim/models.py``):
-    ``manikin`` (the virtual human) or ``mobile_manipulator`` (a UR5 on a mobile base).
+    ``manikin`` (the virtual human), ``manikin_bottle`` (holding an oxygen bottle in its right
+    hand) or ``mobile_manipulator`` (a UR5 on a mobile base).
     The body's pose is where its planar base starts; its collision skin is the model's."""
 
     model: str

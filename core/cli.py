@@ -35,7 +35,7 @@ def scenario_path(name: str) -> Path:
     return candidate
 
 
-def _print_outcome(result, out) -> None:
+def _print_outcome(result, out, report: list[str] | None = None) -> None:
     o = result.outcome or {}
     out(
         "\n".join(
@@ -49,6 +49,7 @@ def _print_outcome(result, out) -> None:
                 f"  max penetration  {o.get('max_penetration_m')} m",
                 f"  path length      {o.get('path_length_m')} m",
                 f"  recording        {result.recording if result.recording else 'off'}",
+                *(report or []),
                 f"  exit code        {result.code}" + (f" ({'; '.join(result.failures)})" if result.failures else ""),
             ]
         )
@@ -69,6 +70,8 @@ def cmd_launch(args: argparse.Namespace) -> int:
         overrides["max_ticks"] = args.max_ticks
     if args.mode is not None:
         overrides["mode"] = args.mode
+    if args.seed is not None:
+        overrides["seed"] = args.seed
     if args.no_record:
         overrides["record"] = launchfile.RecordEntry(enabled=False)
     if args.listen or args.connect or args.bus_config:
@@ -89,10 +92,33 @@ def cmd_launch(args: argparse.Namespace) -> int:
     if recording is None and launch.spec.record.enabled:
         recording = launchfile.recording_path(launch, out_dir)
     result = launcher.run(launch, out_dir, recording=recording, quiet=args.quiet)
-    _print_outcome(result, print)
+    report = None if args.no_report else _write_report(result)
+    _print_outcome(result, print, report)
     if args.require_goal and not (result.outcome or {}).get("reached"):
         return 4 if result.code == 0 else result.code
     return result.code
+
+
+def _write_report(result) -> list[str]:
+    """Write the report beside the recording; its outcome lines (an error is printed, never raised)."""
+    if result.recording is None or not Path(result.recording).is_file():
+        return []
+    try:
+        from ardoise.recordings.report import write
+
+        wall = (result.outcome or {}).get("wall_s")
+        files = write(result.recording, wall_s=wall, wall_source="the sim process's run loop, tick 0 to the stop tick (printed by the sim; not in the recording)")
+    except Exception as exc:  # noqa: BLE001 - the report must not change the run's exit code
+        return [f"  report           failed: {type(exc).__name__}: {exc}"]
+    return [f"  report           {files.json}", f"                   {files.png}"]
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    from ardoise.recordings.report import write
+
+    files = write(args.file, out_dir=args.out, fov_half_angle_deg=args.fov)
+    print("\n".join([f"report      {files.json}", f"figure      {files.png}", *files.report.lines()]))
+    return 0
 
 
 def cmd_info(args: argparse.Namespace) -> int:
@@ -136,6 +162,13 @@ def cmd_control(args: argparse.Namespace) -> int:
     return 0
 
 
+def _seed(text: str) -> int:
+    value = int(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {value}")
+    return value
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="ardoise", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
@@ -148,8 +181,10 @@ def build_parser() -> argparse.ArgumentParser:
         sp.add_argument("--no-record", action="store_true")
         sp.add_argument("--max-ticks", type=int, default=None)
         sp.add_argument("--mode", choices=["lockstep", "realtime"], default=None)
+        sp.add_argument("--seed", type=_seed, default=None, metavar="N", help="draw the leader's start within the scene's start_jitter (0: as written)")
         sp.add_argument("--quiet", action="store_true", help="do not echo the processes' logs")
         sp.add_argument("--require-goal", action="store_true", help="exit 4 when the goal is not reached")
+        sp.add_argument("--no-report", action="store_true", help="do not write the outcome report beside the recording")
         sp.add_argument("--listen", action="append", default=None, metavar="ENDPOINT", help="the sim's endpoint (default: a free loopback port)")
         sp.add_argument("--connect", action="append", default=None, metavar="ENDPOINT", help="join an existing zenoh router or peer instead")
         sp.add_argument("--bus-config", default=None, metavar="FILE", help="a zenoh JSON5 configuration file for every process")
@@ -159,6 +194,12 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("file")
     sp.add_argument("--json", action="store_true")
     sp.set_defaults(func=cmd_info)
+
+    sp = sub.add_parser("report", help="the outcome report of a recording: <stem>.report.json and <stem>.report.png")
+    sp.add_argument("file", help="an .mcap recording")
+    sp.add_argument("--out", default=None, metavar="DIR", help="where to write the report (default: beside the recording)")
+    sp.add_argument("--fov", type=float, default=30.0, metavar="DEG", help="field-of-view half angle for the visibility of the target (default: 30)")
+    sp.set_defaults(func=cmd_report)
 
     sp = sub.add_parser("replay", help="re-run a recording and verify it, or republish it")
     sp.add_argument("file")

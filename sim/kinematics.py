@@ -229,6 +229,25 @@ class KinematicBody:
             out.append((frame, fcl.CollisionObject(geometry, fcl.Transform(m.rotation, m.translation))))
         return out
 
+    def part_objects(self, q: ArrayLike, indices: "list[int] | range") -> list[fcl.CollisionObject]:
+        """The skin parts ``indices`` (in ``part_geometries`` order) placed at ``q``."""
+        data = self.fk(q)
+        out = []
+        for i in indices:
+            _frame, geometry, fid, placement = self._parts[i]
+            m = data.oMf[fid] * placement
+            out.append(fcl.CollisionObject(geometry, fcl.Transform(m.rotation, m.translation)))
+        return out
+
+    def parts_moved_by(self, index: int) -> list[int]:
+        """The skin parts (indices) that coordinate ``index`` of ``q`` moves: those on its joint's subtree."""
+        joint = next(j for j in range(1, self._model.njoints) if self._model.joints[j].idx_q == index)
+        moved = []
+        for i, (_frame, _geometry, fid, _placement) in enumerate(self._parts):
+            if joint in self._model.supports[self._model.frames[fid].parentJoint]:
+                moved.append(i)
+        return moved
+
     def _frame_id(self, name: str) -> int:
         if not self._model.existFrame(name):
             raise FrameNotFound(f"no frame {name!r}; valid frames: {', '.join(sorted(set(self.frames)))}")

@@ -36,12 +36,34 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import fcl
 import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from ardoise.errors import ArdoiseError, InvalidParameter
 from ardoise.sim.kinematics import FloatArray, KinematicBody, Part, Sight, add_frame, capsule, load_urdf, planar_base
+
+
+@dataclass(frozen=True)
+class Carried:
+    """A rigid object held in a hand: a cylinder whose frame ``name`` (origin at its
+    centre, z along its axis) sits at ``placement`` in frame ``hand``. It is part of
+    the collision skin, so every agent that checks the skin checks the object too."""
+
+    name: str
+    radius_m: float
+    length_m: float
+    hand: str = "right_hand"
+    placement: pin.SE3 = pin.SE3.Identity()
+
+
+# A crew oxygen bottle (Ø 0.12 m, 0.45 m long) held in the right fist, its axis along
+# the hand's x (forward when the arm hangs), its back end at the wrist.
+OXYGEN_BOTTLE = Carried(
+    "bottle", 0.06, 0.45, "right_hand",
+    pin.SE3(np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]), np.array([0.2, -0.08, 0.0])),
+)
 
 
 @dataclass(frozen=True)
@@ -87,7 +109,7 @@ class Manikin(KinematicBody):
     z up) and ``eye`` between the eyes (x right, y = vision axis y_s, z up at neutral).
     """
 
-    def __init__(self, head_limits: HeadLimits | None = None, z_limits_m: tuple[float, float] | None = None) -> None:
+    def __init__(self, head_limits: HeadLimits | None = None, z_limits_m: tuple[float, float] | None = None, carry: Carried | None = None) -> None:
         self._head_limits = head_limits or HeadLimits.from_degrees()
         human = load_urdf(HUMAN_URDF)
         legs = [human.jointPlacements[human.getJointId(f"left_{j}")].translation[1] for j in ("hip_Z", "knee_Z", "ankle_Z")]
@@ -103,8 +125,15 @@ class Manikin(KinematicBody):
         model.lowerPositionLimit[self._head_index], model.upperPositionLimit[self._head_index] = self._head_limits.bounds()
         add_frame(model, "trunk", f"trunk_{'theta' if n == 3 else 'z'}", pin.SE3(pin.utils.rotate("z", -math.pi / 2), np.zeros(3)))
         add_frame(model, "eye", "middle_head", EYE_IN_HEAD)
+        parts = self._skin(human)
+        if carry is not None:
+            if not (carry.radius_m > 0 and carry.length_m > 0):
+                raise InvalidParameter(f"a carried object needs a positive radius and length [m], got {carry.radius_m}, {carry.length_m}")
+            add_frame(model, carry.name, carry.hand, carry.placement)
+            parts.append(Part(carry.name, fcl.Cylinder(carry.radius_m, carry.length_m), pin.SE3.Identity()))
         self.pelvis_height_m = pelvis_height
-        super().__init__(model, slice(0, n), "eye", self._skin(human), np.zeros(model.nq))
+        self.carried = carry
+        super().__init__(model, slice(0, n), "eye", parts, np.zeros(model.nq))
 
     @staticmethod
     def _skin(human: pin.Model) -> list[Part]:

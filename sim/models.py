@@ -11,7 +11,7 @@ from functools import lru_cache
 from ardoise.errors import InvalidParameter
 from ardoise.sim.kinematics import KinematicBody
 
-MODELS = ("manikin", "mobile_manipulator")
+MODELS = ("manikin", "manikin_bottle", "mobile_manipulator")
 
 
 @lru_cache(maxsize=None)
@@ -21,6 +21,10 @@ def build(name: str) -> KinematicBody:
         from ardoise.sim.manikin import Manikin
 
         return Manikin()
+    if name == "manikin_bottle":  # the manikin holding an oxygen bottle in its right hand
+        from ardoise.sim.manikin import OXYGEN_BOTTLE, Manikin
+
+        return Manikin(carry=OXYGEN_BOTTLE)
     if name == "mobile_manipulator":
         from ardoise.sim.robot import MobileManipulator
 

@@ -46,7 +46,7 @@ def run(bus_config: BusConfig, launch: launchfile.Launch, schedule: ReplaySchedu
         cfg.devices = []  # inputs come from the recording
     else:
         try:
-            scene = load_scene(launch.spec.scene)
+            scene = load_scene(launch.spec.scene, seed=launch.spec.seed)  # seed 0: the start as written
         except ArdoiseError as exc:
             log.error("%s", exc)
             return 2

@@ -20,6 +20,12 @@
       orientation: [0, 0, 0, 1]       # or rpy
       tolerance_m: 0.02
       tolerance_rad: 0.1              # .inf ignores orientation
+      goal: pose                      # pose (default) | sight: the leader's eyes (camera) see the target
+      frame: ""                       # goal pose, articulated leader: the frame that must reach it
+    start_jitter:                     # optional: seeded start poses (sim/start.py)
+      position_m: [0.1, 0.15, 0.15]   # half-ranges [m]; the launch's `seed` draws the leader's start
+      yaw_deg: 10                     # about the world z axis [deg]
+      rpy_deg: [0, 0, 0]              # in the body frame [deg]
 
 ``rpy`` is roll, pitch, yaw in degrees with ``R = Rz(yaw) Ry(pitch) Rx(roll)``.
 Every error names the file, the field and its line.
@@ -29,6 +35,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Literal, NamedTuple
 
 import msgspec
 import numpy as np
@@ -38,6 +45,7 @@ from ardoise.bus.messages import Articulated, Body, Box, Cylinder, Mesh, Pose, S
 from ardoise.bus.specfile import load, spec_error
 from ardoise.errors import SpecError
 from ardoise.sim.rotations import rpy_to_quat
+from ardoise.sim.start import NO_JITTER, StartJitter, jitter_start
 
 Vec3 = tuple[float, float, float]
 Quat = tuple[float, float, float, float]
@@ -89,6 +97,8 @@ class TargetSpec(_Spec, frozen=True):
     rpy: Vec3 | None = None  # [deg]
     tolerance_m: float = 0.02
     tolerance_rad: float = 0.1
+    goal: Literal["pose", "sight"] = "pose"
+    frame: str = ""
 
 
 class SceneSpec(_Spec, frozen=True):
@@ -96,6 +106,14 @@ class SceneSpec(_Spec, frozen=True):
     leader: str
     bodies: list[BodySpec]
     target: TargetSpec
+    start_jitter: StartJitter = NO_JITTER
+
+
+class SceneFile(NamedTuple):
+    """A scene file as written: the tick-0 scene and the half-ranges of its start jitter."""
+
+    scene: Scene
+    start_jitter: StartJitter
 
 
 MESH_SUFFIXES = (".stl", ".obj")
@@ -232,7 +250,13 @@ class _Checker:
                 ("target", "tolerance_rad"),
                 f"expected a positive orientation tolerance [rad] (.inf to ignore it), got {spec.tolerance_rad}",
             )
-        return Target(pose=self.pose(("target",), spec), tolerance_m=spec.tolerance_m, tolerance_rad=None if math.isinf(spec.tolerance_rad) else spec.tolerance_rad)
+        return Target(
+            pose=self.pose(("target",), spec),
+            tolerance_m=spec.tolerance_m,
+            tolerance_rad=None if math.isinf(spec.tolerance_rad) else spec.tolerance_rad,
+            goal=spec.goal,
+            frame=spec.frame,
+        )
 
     def scene(self, spec: SceneSpec) -> Scene:
         first: dict[str, int] = {}
@@ -250,11 +274,52 @@ class _Checker:
                 f"the leader `{spec.leader}` is static; the leading body must have `static: false`",
             )
         bodies = [self.body(i, b) for i, b in enumerate(spec.bodies)]
+        leader = spec.bodies[first[spec.leader]]
+        self.start_jitter(spec.start_jitter, isinstance(leader.shape, ArticulatedSpec), spec.leader)
+        self.goal(spec.target, leader)
         return Scene(tick=0, name=spec.name, leader=spec.leader, bodies=bodies, target=self.target(spec.target))
 
+    def goal(self, spec: TargetSpec, leader: BodySpec) -> None:
+        articulated = isinstance(leader.shape, ArticulatedSpec)
+        if spec.goal == "sight" and not articulated:
+            raise self.error(("target", "goal"), f"goal `sight` needs an articulated leader (a manikin or a robot with a camera); `{leader.name}` is rigid")
+        if spec.frame:
+            if not articulated:
+                raise self.error(("target", "frame"), f"a goal frame needs an articulated leader; `{leader.name}` is rigid")
+            from ardoise.sim.models import build
 
-def load_scene(path: str | Path) -> Scene:
-    """Read a scene file into a :class:`Scene` at tick 0; raises :class:`SpecError`."""
+            frames = build(leader.shape.model).frames
+            if spec.frame not in frames:
+                raise self.error(("target", "frame"), f"model `{leader.shape.model}` has no frame `{spec.frame}`; e.g. {', '.join(sorted(set(frames))[:12])}")
+
+    def start_jitter(self, spec: StartJitter, articulated: bool, leader: str) -> None:
+        path = ("start_jitter",)
+        for i, v in enumerate(spec.position_m):
+            if not (math.isfinite(v) and v >= 0.0):
+                raise self.error(path + ("position_m", i), f"expected a half-range >= 0 [m], got {v}")
+        angles = [(("yaw_deg",), spec.yaw_deg)] + [(("rpy_deg", i), v) for i, v in enumerate(spec.rpy_deg)]
+        for field, v in angles:
+            if not (math.isfinite(v) and 0.0 <= v <= 180.0):
+                raise self.error(path + field, f"expected a half-range in [0, 180] [deg], got {v}")
+        if articulated and (spec.position_m[2] or any(spec.rpy_deg)):
+            field = ("position_m", 2) if spec.position_m[2] else ("rpy_deg",)
+            raise self.error(
+                path + field,
+                f"the leader `{leader}` is articulated (a planar base x, y, yaw): only position_m x, y "
+                f"and yaw_deg apply, got position_m {list(spec.position_m)} and rpy_deg {list(spec.rpy_deg)}",
+            )
+
+
+def read_scene(path: str | Path) -> SceneFile:
+    """Read a scene file: the :class:`Scene` at tick 0 as written and its start jitter;
+    raises :class:`SpecError`."""
     p = Path(path)
     spec, lines, _ = load(p, SceneSpec)
-    return _Checker(str(p), lines, p.parent).scene(spec)
+    return SceneFile(_Checker(str(p), lines, p.parent).scene(spec), spec.start_jitter)
+
+
+def load_scene(path: str | Path, seed: int = 0) -> Scene:
+    """Read a scene file into a :class:`Scene` at tick 0, its leader's start drawn for
+    ``seed`` within the file's ``start_jitter`` (seed 0: as written); raises :class:`SpecError`."""
+    scene, jitter = read_scene(path)
+    return jitter_start(scene, jitter, seed)

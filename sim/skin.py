@@ -48,6 +48,54 @@ class SkinCollision:
             if not near.all():  # the others are farther than anything that matters: their best lower bound
                 yield name, float(bounds[~near].min()), False
 
+    def part_distances(
+        self, q: ArrayLike, horizon_m: float, parts: "list[int] | None" = None, pairs: "dict[int, list[int]] | None" = None, exact: bool = True
+    ) -> np.ndarray:
+        """For each skin part in ``parts`` (default all), its signed distance to the
+        nearest obstacle [m]: exact below ``horizon_m``, a lower bound above it.
+
+        ``pairs`` limits each part to the obstacles (indices) listed for it;
+        ``exact=False`` takes one GJK call per pair (see :func:`pair_distance`)."""
+        indices = list(range(len(self._radii))) if parts is None else list(parts)
+        objects = self.body.part_objects(np.asarray(q, float), indices)
+        if pairs is not None:
+            best = np.full(len(objects), math.inf)
+            for k, i in enumerate(indices):
+                for o in pairs.get(i, ()):
+                    _name, obj, surface, _bound = self._others[o]
+                    best[k] = min(best[k], pair_distance(objects[k], obj, surface, exact)[0])
+            return best
+        centres = np.array([o.getTranslation() for o in objects], float)
+        radii = self._radii[indices]
+        best = np.full(len(objects), math.inf)
+        for _name, obj, surface, distance_to in self._others:
+            bounds = distance_to(centres) - radii
+            for k in range(len(objects)):
+                if bounds[k] > horizon_m:
+                    best[k] = min(best[k], bounds[k])
+                else:
+                    best[k] = min(best[k], pair_distance(objects[k], obj, surface, exact)[0])
+        return best
+
+    def near_pairs(self, q: ArrayLike, horizon_m: float, within_m: float) -> tuple[np.ndarray, dict[int, list[int]]]:
+        """:meth:`part_distances` of every part, and for each part the obstacles
+        (indices) closer than ``within_m`` (at most ``horizon_m``)."""
+        objects = self.body.part_objects(np.asarray(q, float), range(len(self._radii)))
+        centres = np.array([o.getTranslation() for o in objects], float)
+        best = np.full(len(objects), math.inf)
+        near: dict[int, list[int]] = {}
+        for o, (_name, obj, surface, distance_to) in enumerate(self._others):
+            bounds = distance_to(centres) - self._radii
+            for k in range(len(objects)):
+                if bounds[k] > horizon_m:
+                    best[k] = min(best[k], bounds[k])
+                    continue
+                d = pair_distance(objects[k], obj, surface, True)[0]
+                best[k] = min(best[k], d)
+                if d <= within_m:
+                    near.setdefault(k, []).append(o)
+        return best, near
+
     def measure(self, q: ArrayLike) -> CollisionMeasure:
         """Exact: every pair's distance (the clearance reported to people is not a bound)."""
         return summarise(self._pairs(q, math.inf))
@@ -68,6 +116,8 @@ def _part_radius(geometry) -> float:  # type: ignore[no-untyped-def]
         return geometry.radius + geometry.lz / 2
     if isinstance(geometry, fcl.Box):
         return float(np.linalg.norm(geometry.side)) / 2
+    if isinstance(geometry, fcl.Cylinder):
+        return math.hypot(geometry.radius, geometry.lz / 2)
     return math.inf  # unknown: never skipped
 
 

@@ -1,5 +1,7 @@
 # An oxygen bottle (Ø 0.2 m, 0.6 m long) passed through a 0.4 m x 0.4 m trap
 # in a panel (x = 0) to its mounting place behind it.
+# `ardoise run trap --seed N` (N != 0) draws the bottle's start within
+# `start_jitter`; it stays in front of the panel (centre x in [-0.9, -0.7]).
 name: trap
 leader: bottle
 bodies:
@@ -17,3 +19,6 @@ target:
   rpy: [0, 90, 0]
   tolerance_m: 0.02
   tolerance_rad: 0.1
+start_jitter:
+  position_m: [0.1, 0.15, 0.15]
+  yaw_deg: 10

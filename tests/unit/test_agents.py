@@ -276,3 +276,46 @@ def test_constant_pushes_with_its_motion() -> None:
     """Constant asks for its fixed motion on the leader every tick."""
     agent = Constant(translation=[0, 1, 0], rotation=[0.5, 0, 0])
     assert motion(agent.step(Snapshot(0, {}))) == m.Motion(translation=(0.0, 1.0, 0.0), rotation=(0.5, 0.0, 0.0))
+
+
+def test_repulsion_moves_the_named_arm_joints_out_of_contact() -> None:
+    """With `joints`, the repulsion of an articulated leader also moves those joints, in Δ_or units,
+    and a small step along its request lowers the collision cost."""
+    from ardoise.agents.repulsion import Repulsion
+    from ardoise.sim.models import build as build_model
+
+    model = build_model("manikin_bottle")
+    arm = ["right_shoulder_Z", "right_shoulder_X", "right_shoulder_Y", "right_elbow_Z", "right_elbow_Y", "right_wrist_Z", "right_wrist_X"]
+    bottle_tip = model.frame_pose(model.neutral(), "bottle").position + [0.2, 0.0, 0.0]
+    sc = m.Scene(
+        tick=0, name="arm", leader="manikin",
+        bodies=[
+            m.Body(name="manikin", shape=m.Articulated(model="manikin_bottle"), pose=m.Pose((0.0, 0.0, 0.0)), static=False),
+            m.Body(name="block", shape=m.Box(size=(0.1, 0.1, 0.1)), pose=m.Pose(tuple((bottle_tip + [0.04, 0.0, 0.0]).tolist()))),
+        ],
+        target=m.Target(pose=m.Pose((1.0, 0.0, 1.0))),
+    )
+    q = model.neutral()
+    agent = Repulsion(margin_m=0.03, joints=arm, body="manikin")
+    snap = Snapshot(4, {keys.SCENE: sc, keys.POSES: m.Poses(tick=4, poses={}), keys.JOINTS: m.Joints(tick=4, positions={"manikin": q.tolist()}), keys.CONTROL: control(4)}, control(4))
+    c = agent.step(snap)
+    c.check("repulsion", tuple(agent.writes))
+    deltas = c[keys.JOINT_MOTION("manikin")].deltas
+    assert set(deltas) == set(arm) and any(abs(v) > 0 for v in deltas.values())
+    from ardoise.sim.skin import SkinCollision
+
+    skin = SkinCollision(sc, "manikin", model)
+    moved = q.copy()
+    for name, v in deltas.items():
+        moved[model.names.index(name)] += 0.1 * v * DELTA_OR
+    t = c[keys.LEADER_MOTION].translation
+    moved[0] += 0.1 * t[0] * DELTA_POS
+    moved[1] += 0.1 * t[1] * DELTA_POS
+    assert skin.signed_distance(moved) > skin.signed_distance(q)
+
+
+def test_repulsion_with_joints_needs_the_body() -> None:
+    from ardoise.agents.repulsion import Repulsion
+
+    with pytest.raises(InvalidParameter, match="needs body"):
+        Repulsion(joints=["right_elbow_Z"])

@@ -12,7 +12,8 @@ import trimesh
 
 from ardoise.bus.messages import Box, Cylinder, Mesh, Scene, Sphere
 from ardoise.errors import SpecError
-from ardoise.sim.scene import load_scene
+from ardoise.sim.scene import load_scene, read_scene
+from ardoise.sim.start import StartJitter
 
 BASE = """\
 name: trap
@@ -259,3 +260,70 @@ def test_trap_scenario_loads() -> None:
     scene = load_scene(path)
     leader = next(b for b in scene.bodies if b.name == scene.leader)
     assert isinstance(leader.shape, Cylinder) and not leader.static
+
+
+JITTER = "start_jitter:\n  position_m: [0.1, 0.15, 0.15]\n  yaw_deg: 10\n"
+MANIKIN = """\
+name: room
+leader: manikin
+bodies:
+  - {name: manikin, shape: {type: articulated, model: manikin}, position: [0, 0, 0], static: false}
+target: {position: [1.0, 0.0, 0.0]}
+"""
+
+
+def test_start_jitter_is_optional_and_read(tmp_path: Path) -> None:
+    """No start_jitter means no jitter; a given one is read with its defaults filled in."""
+    assert read_scene(write(tmp_path, BASE)).start_jitter == StartJitter()
+    jitter = read_scene(write(tmp_path, BASE + JITTER)).start_jitter
+    assert jitter == StartJitter(position_m=(0.1, 0.15, 0.15), yaw_deg=10.0, rpy_deg=(0.0, 0.0, 0.0))
+
+
+def test_load_scene_draws_the_leader_start_for_a_seed(tmp_path: Path) -> None:
+    """load_scene(path, seed) moves only the leader; seed 0 is the file as written."""
+    path = write(tmp_path, BASE + JITTER)
+    written = read_scene(path).scene
+    assert load_scene(path) == written and load_scene(path, seed=0) == written
+    drawn = load_scene(path, seed=7)
+    assert drawn == load_scene(path, seed=7)
+    assert drawn.bodies[2].pose != written.bodies[2].pose and drawn.bodies[:2] == written.bodies[:2]
+
+
+@pytest.mark.parametrize(
+    ("jitter", "expected"),
+    [
+        ("  position_m: [0.1, -0.2, 0]\n", ":20: field `start_jitter.position_m[1]`: expected a half-range >= 0 [m], got -0.2"),
+        ("  position_m: [.nan, 0, 0]\n", ":20: field `start_jitter.position_m[0]`: expected a half-range >= 0 [m], got nan"),
+        ("  yaw_deg: 200\n", ":20: field `start_jitter.yaw_deg`: expected a half-range in [0, 180] [deg], got 200.0"),
+        ("  rpy_deg: [0, -1, 0]\n", ":20: field `start_jitter.rpy_deg[1]`: expected a half-range in [0, 180] [deg], got -1.0"),
+    ],
+)
+def test_bad_start_jitter_names_field_and_line(tmp_path: Path, jitter: str, expected: str) -> None:
+    """A negative, non-finite or too wide half-range is refused at its field and line."""
+    assert error_of(tmp_path, BASE + "start_jitter:\n" + jitter).endswith(expected)
+
+
+def test_unknown_start_jitter_field_names_line(tmp_path: Path) -> None:
+    """A misspelt start_jitter field is refused at its line."""
+    msg = error_of(tmp_path, BASE + "start_jitter:\n  pitch_deg: 3\n")
+    assert "scene.yaml:20" in msg and "start_jitter" in msg and "pitch_deg" in msg
+
+
+def test_articulated_leader_takes_only_planar_jitter(tmp_path: Path) -> None:
+    """An articulated leader's planar base takes x, y and yaw; z or rpy jitter is refused."""
+    assert read_scene(write(tmp_path, MANIKIN + "start_jitter: {position_m: [0.1, 0.1, 0], yaw_deg: 20}\n")).start_jitter.yaw_deg == 20.0
+    msg = error_of(tmp_path, MANIKIN + "start_jitter:\n  rpy_deg: [0, 5, 0]\n")
+    assert msg.endswith(
+        ":7: field `start_jitter.rpy_deg`: the leader `manikin` is articulated (a planar base x, y, yaw): "
+        "only position_m x, y and yaw_deg apply, got position_m [0.0, 0.0, 0.0] and rpy_deg [0.0, 5.0, 0.0]"
+    )
+    msg = error_of(tmp_path, MANIKIN + "start_jitter:\n  position_m: [0, 0, 0.1]\n")
+    assert ":7: field `start_jitter.position_m[2]`: the leader `manikin` is articulated" in msg
+
+
+def test_trap_start_jitter_keeps_the_bottle_in_front_of_the_panel() -> None:
+    """Every drawn start of the trap scene has the bottle's centre in front of the panel (x < -0.3)."""
+    path = Path(__file__).resolve().parents[2] / "scenarios" / "trap" / "scene.yaml"
+    for seed in range(1, 51):
+        scene = load_scene(path, seed=seed)
+        assert next(b for b in scene.bodies if b.name == scene.leader).pose.position[0] < -0.3

@@ -1,0 +1,16 @@
+# Scenario (c): can a technician standing under the aircraft see the valve through the trap?
+# Trunk agents (attraction, repulsion, visibility) and head agents (head orientation, and the
+# visibility agent's head contributions) work together; `ardoise run visibility` runs it.
+run: visibility
+mode: lockstep
+tick_hz: 100
+max_ticks: 1500
+delta_pos: 0.01
+delta_or: 0.02
+scene: scene.yaml
+agents:
+  - {name: repulsion, kind: repulsion, rate: 1, params: {margin_m: 0.03}}
+  - {name: visual, kind: visibility, rate: 2, params: {body: manikin}}
+  - {name: cone, kind: head_orientation, rate: 1, params: {body: manikin}}
+  - {name: attraction, kind: attraction, rate: 3, params: {standoff_m: 0.45}}
+record: {enabled: true}

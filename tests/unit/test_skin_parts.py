@@ -1,0 +1,64 @@
+"""Per-part skin distances (sim/skin.py) and which parts a joint moves (sim/kinematics.py),
+which the repulsion agent's finite differences rely on to recompute only what moves."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ardoise.bus import messages as m
+from ardoise.sim.models import build
+from ardoise.sim.skin import SkinCollision
+
+MODEL = build("manikin_bottle")
+
+
+def scene() -> m.Scene:
+    bodies = [
+        m.Body(name="manikin", shape=m.Articulated(model="manikin_bottle"), pose=m.Pose((0.0, 0.0, 0.0)), static=False),
+        m.Body(name="wall", shape=m.Box(size=(0.05, 2.0, 2.0)), pose=m.Pose((0.42, 0.0, 1.0))),
+        m.Body(name="pipe", shape=m.Cylinder(radius=0.03, length=1.0), pose=m.Pose((0.1, -0.2, 0.4), (0.7071067811865476, 0.0, 0.0, 0.7071067811865476))),
+    ]
+    return m.Scene(tick=0, name="parts", leader="manikin", bodies=bodies, target=m.Target(pose=m.Pose((1.0, 0.0, 1.0))))
+
+
+def test_the_bottle_is_part_of_the_skin_at_the_right_hand() -> None:
+    """manikin_bottle carries a cylinder on its right hand: one more skin part and a `bottle` frame."""
+    assert len(MODEL.part_geometries) == len(build("manikin").part_geometries) + 1
+    q = MODEL.neutral()
+    hand, bottle = MODEL.frame_pose(q, "right_hand"), MODEL.frame_pose(q, "bottle")
+    assert np.linalg.norm(bottle.position - hand.position) < 0.3
+    assert np.allclose(bottle.rotation[:, 2], [1.0, 0.0, 0.0], atol=1e-9)  # its axis forward when the arm hangs
+
+
+def test_a_joint_moves_only_its_subtree() -> None:
+    """The right elbow moves the right forearm, hand and the bottle, nothing on the left or the legs."""
+    names = [p for p in range(len(MODEL.part_geometries))]
+    elbow = MODEL.names.index("right_elbow_Z")
+    moved = MODEL.parts_moved_by(elbow)
+    assert 0 < len(moved) < len(names)
+    q = MODEL.neutral()
+    dq = q.copy()
+    dq[elbow] += 0.3
+    before = [o.getTranslation() for o in MODEL.part_objects(q, names)]
+    after = [o.getTranslation() for o in MODEL.part_objects(dq, names)]
+    really = [i for i in names if not np.allclose(before[i], after[i])]
+    assert set(really) <= set(moved) and len(MODEL.parts_moved_by(0)) == len(names)  # the trunk's x moves everything
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_part_distances_agree_with_the_measure(seed: int) -> None:
+    """The smallest per-part distance is the skin's signed distance, exact below the horizon;
+    near_pairs gives the same distances and lists the obstacles within reach."""
+    rng = np.random.default_rng(seed)
+    skin = SkinCollision(scene(), "manikin", MODEL)
+    q = MODEL.clamp(MODEL.neutral() + rng.uniform(-0.4, 0.4, MODEL.nq) * (np.arange(MODEL.nq) >= 3))
+    exact = skin.signed_distance(q)
+    per_part = skin.part_distances(q, horizon_m=1.0)
+    best, near = skin.near_pairs(q, 1.0, 0.05)
+    assert float(per_part.min()) == pytest.approx(exact, abs=1e-9)
+    assert np.allclose(best, per_part)
+    for part, obstacles in near.items():
+        assert per_part[part] <= 0.05 and obstacles
+        again = skin.part_distances(q, 1.0, [part], near)
+        assert again[0] == pytest.approx(per_part[part], abs=1e-9)
