@@ -5,8 +5,10 @@ collinear with u, the unit vector from the eye to the target, by rotating the
 head's flexion α_b and axial rotation θ_b within their (ergonomic) limits,
 preferring configurations near neutral. The request is a damped least-squares
 step on the axis error, e = u − y_s, through the axis Jacobian restricted to the
-head joints, plus a pull of the lateral bending β_b back to neutral; in units of
-Δ_or (the master clips it to one Δ_or step, the world clamps at the limits).
+two joints that turn the view (the model's ``view_turning``: α_b and θ_b, or the
+robot's wrist_1 and wrist_2), plus a pull of the head's other joint (β_b, or the
+wrist_3 spin) back to neutral; in units of Δ_or (the master clips it to one Δ_or
+step, the world clamps at the limits).
 """
 
 from __future__ import annotations
@@ -34,7 +36,7 @@ class HeadOrientation:
 
     def look_error(self, q: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, float]:
         """(u − y_s, the angle between them [rad]) at configuration ``q``."""
-        eye = self.model.eye(q)
+        eye = self.model.sight(q)
         u = target - eye.position
         n = float(np.linalg.norm(u))
         if n == 0.0:
@@ -49,9 +51,12 @@ class HeadOrientation:
         target = np.asarray(snapshot[keys.SCENE].target.pose.position, float)
         e, _angle = self.look_error(q, target)
         _jp, ja = self.model.sight_jacobian(q)
-        j = ja[:, self.head]  # columns: α_b (flexion), β_b (lateral bending), θ_b (axial rotation)
-        j_used = j[:, [0, 2]]  # the paper turns α_b and θ_b
+        turn = [i - self.head.start for i in self.model.view_turning]  # within the head's three
+        j_used = ja[:, self.head][:, turn]
         d = np.linalg.solve(j_used.T @ j_used + self.damping * np.eye(2), j_used.T @ e)
-        delta = np.array([d[0], 0.0, d[1]]) * self.gain
-        delta[1] -= self.neutral_gain * q[self.head.start + 1]  # lateral bending back to neutral
+        delta = np.zeros(3)
+        delta[turn] = d * self.gain
+        other = next(k for k in range(3) if k not in turn)
+        neutral = self.model.neutral()[self.head.start + other]
+        delta[other] -= self.neutral_gain * (q[self.head.start + other] - neutral)  # back to neutral
         return joint_request(self.body, self.names, delta, snapshot.delta_or)

@@ -1,22 +1,46 @@
 """Robot IK agent (paper, section 3.2): the arm's joints q_1..q_n reach for the target.
 
 Differential inverse kinematics on pinocchio: a damped least-squares step of the
-end-effector (camera frame) position error through the arm's Jacobian, with the
-joint limits as a barrier (a joint near its limit is not pushed further), plus
-a small pull toward the neutral posture in the null space so the arm keeps its
-aspect as far as possible. The base stays to the attraction and repulsion
-agents. The request is in units of Δ_or (the master clips it to one Δ_or step).
+error of ``frame`` (the camera, by default) through the Jacobian restricted to
+``joints`` (the UR5's six, by default; any joints of any model, e.g. a manikin's
+right arm toward its ``right_hand``)::
+
+    e = (v · (p* − p),  w · log(R* Rᵀ))    v = position_weight, w = orientation_weight [m/rad]
+    J = (v · J_p,       w · J_ω)           columns of ``joints`` only; position only without ``orientation``
+    δq = Jᵀ (J Jᵀ + λ I)⁻¹ e + N (k (q_0 − q))    N = I − Jᵀ (J Jᵀ + λ I)⁻¹ J
+
+With ``aim`` instead of ``orientation`` the second row aims the frame's +y axis
+(the camera's optical axis y_s) at the target: w · (u − y) through
+−[y]_× J_ω, u the unit vector from the frame to the target (the camera looks
+at what it reaches for, as the head orientation agent turns the eyes). With
+``position_weight`` 0 the position rows go: the agent only turns the frame (on
+the wrist joints, the robot's head orientation).
+
+The second term is a small pull (``posture_gain`` k) toward the neutral posture
+q_0 in the null space, so the arm keeps its aspect as far as possible; the
+joint limits are a barrier (a joint within ``limit_margin_rad`` of its limit is
+not pushed further). With ``target_offset_m`` the goal point p* stops that far
+short of the target along the approach: the target orientation's +y axis (the
+frame's vision or tool axis y at the goal) with ``orientation``, else the line
+from the frame to the target (a tool touching a wall from a distance, a camera
+looking at an element from ``target_offset_m`` away). The base
+stays to the attraction and repulsion agents unless its joints are listed. The
+request is in units of Δ_or (the master clips its norm to one Δ_or step).
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 from ardoise.agents.base import Contribution, Snapshot
-from ardoise.agents.geometry import joint_request, joints_of
+from ardoise.agents.geometry import joint_request, joints_of, rotation_error
 from ardoise.bus import keys
+from ardoise.bus import messages as m
 from ardoise.errors import InvalidParameter
 from ardoise.sim.models import build
+from ardoise.sim.rotations import quat_to_matrix
 
 
 class RobotIK:
@@ -27,36 +51,103 @@ class RobotIK:
         body: str = "robot",
         model: str = "mobile_manipulator",
         frame: str = "camera",
+        joints: Sequence[str] | None = None,
+        orientation: bool = False,
+        aim: bool = False,
+        position_weight: float = 1.0,  # [1]; 0: no position task
+        orientation_weight: float = 0.3,  # [m/rad]: a 1 rad error weighs as 0.3 m
+        target_offset_m: float = 0.0,
         damping: float = 1e-2,
         posture_gain: float = 0.05,
         limit_margin_rad: float = 0.05,
     ) -> None:
         if damping <= 0 or posture_gain < 0 or limit_margin_rad < 0:
             raise InvalidParameter(f"damping must be > 0, posture_gain and limit_margin_rad >= 0, got {damping}, {posture_gain}, {limit_margin_rad}")
+        if not orientation_weight > 0 or not 0.0 <= target_offset_m < 10.0:
+            raise InvalidParameter(f"orientation_weight must be > 0 [m/rad] and target_offset_m in [0, 10) m, got {orientation_weight}, {target_offset_m}")
+        if orientation and aim:
+            raise InvalidParameter("give robot_ik either orientation (match the target's orientation) or aim (point the frame's y axis at the target), not both")
+        if not position_weight >= 0 or (position_weight == 0 and not (orientation or aim)):
+            raise InvalidParameter(f"position_weight must be >= 0, and 0 only with orientation or aim (else there is no task), got {position_weight}")
         self.body, self.frame, self.damping, self.posture_gain, self.margin = body, frame, damping, posture_gain, limit_margin_rad
-        self.model = build(model)
-        self.arm = self.model.arm_index
-        self.names = self.model.names[self.arm]
+        self.orientation, self.aim, self.target_offset_m = orientation, aim, target_offset_m
+        self.position_weight, self.orientation_weight = position_weight, orientation_weight
+        self.model, self.model_name = build(model), model
+        if frame not in self.model.frames:
+            raise InvalidParameter(f"model {model!r} has no frame {frame!r}; e.g. {', '.join(sorted(set(self.model.frames))[:12])}")
+        self.arm = self._indices(model, joints)  # the columns of q that IK moves
+        self.names = tuple(self.model.names[i] for i in self.arm)
         self.neutral = self.model.neutral()[self.arm]
+        self.lower, self.upper = self.model.lower[self.arm] + self.margin, self.model.upper[self.arm] - self.margin
         self.writes = (keys.JOINT_MOTION(body),)
 
+    def _indices(self, model: str, joints: Sequence[str] | None) -> np.ndarray:
+        if joints is None:
+            arm = getattr(self.model, "arm_index", None)
+            if arm is None:
+                raise InvalidParameter(f"model {model!r} has no arm: give robot_ik the joints it moves; joints: {', '.join(self.model.names)}")
+            return np.arange(arm.start, arm.stop)
+        if isinstance(joints, str) or not joints:
+            raise InvalidParameter(f"joints must be a non-empty list of joint names, got {joints!r}")
+        index = {n: i for i, n in enumerate(self.model.names)}
+        missing = [n for n in joints if n not in index]
+        if missing:
+            raise InvalidParameter(f"model {model!r} has no joint {', '.join(map(repr, missing))}; joints: {', '.join(self.model.names)}")
+        if len(set(joints)) != len(joints):
+            raise InvalidParameter(f"joints must not repeat a name, got {list(joints)}")
+        return np.array([index[n] for n in joints])
+
+    def goal_point(self, q: np.ndarray, target: m.Pose) -> np.ndarray:
+        """Where the frame's origin should go [m]: the target, or ``target_offset_m`` short of it."""
+        p = np.asarray(target.position, float)
+        if self.target_offset_m == 0.0:
+            return p
+        if self.orientation:
+            return p - self.target_offset_m * quat_to_matrix(target.orientation)[:, 1]
+        d = p - self.model.frame_pose(q, self.frame).position
+        n = float(np.linalg.norm(d))
+        return p if n < 1e-9 else p - self.target_offset_m * d / n
+
     def error(self, q: np.ndarray, target: np.ndarray) -> np.ndarray:
-        """Target minus the frame's position [m]."""
+        """Target point minus the frame's position [m]."""
         return target - self.model.frame_pose(q, self.frame).position
+
+    def orientation_error(self, q: np.ndarray, target: tuple) -> np.ndarray:
+        """Rotation vector [rad] (world axes) taking the frame's orientation to ``target`` (x, y, z, w)."""
+        return rotation_error(tuple(self.model.frame_pose(q, self.frame).quaternion), target)
+
+    def aim_error(self, q: np.ndarray, target: np.ndarray) -> np.ndarray:
+        """u − y: the unit direction from the frame to ``target`` minus the frame's +y axis."""
+        f = self.model.frame_pose(q, self.frame)
+        d = target - f.position
+        n = float(np.linalg.norm(d))
+        return np.zeros(3) if n < 1e-9 else d / n - f.rotation[:, 1]
 
     def step(self, snapshot: Snapshot) -> Contribution:
         q = joints_of(snapshot, self.body)
         if q is None:
             return Contribution()
-        target = np.asarray(snapshot[keys.SCENE].target.pose.position, float)
-        e = self.error(q, target)
-        j = self.model.frame_jacobian(q, self.frame)[:3, self.arm]
-        jjt = j @ j.T + self.damping * np.eye(3)
+        target: m.Pose = snapshot[keys.SCENE].target.pose
+        jac = self.model.frame_jacobian(q, self.frame)[:, self.arm]
+        v, w = self.position_weight, self.orientation_weight
+        rows, errors = [], []
+        if v > 0:
+            errors.append(v * self.error(q, self.goal_point(q, target)))
+            rows.append(v * jac[:3])
+        if self.orientation:
+            errors.append(w * self.orientation_error(q, target.orientation))
+            rows.append(w * jac[3:])
+        elif self.aim:
+            x, y, z = self.model.frame_pose(q, self.frame).rotation[:, 1]
+            skew = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])  # dy/dt = ω × y
+            errors.append(w * self.aim_error(q, np.asarray(target.position, float)))
+            rows.append(-w * skew @ jac[3:])
+        e, j = np.concatenate(errors), np.vstack(rows)
+        jjt = j @ j.T + self.damping * np.eye(len(e))
         dq = j.T @ np.linalg.solve(jjt, e)
         null = np.eye(len(dq)) - j.T @ np.linalg.solve(jjt, j)  # damped null-space projector
-        dq += null @ (self.posture_gain * (self.neutral - q[self.arm]))
         qa = q[self.arm]
-        lower, upper = self.model.lower[self.arm] + self.margin, self.model.upper[self.arm] - self.margin
-        dq[(qa >= upper) & (dq > 0)] = 0.0  # the barrier: never push a joint past its limit
-        dq[(qa <= lower) & (dq < 0)] = 0.0
+        dq += null @ (self.posture_gain * (self.neutral - qa))
+        dq[(qa >= self.upper) & (dq > 0)] = 0.0  # the barrier: never push a joint past its limit
+        dq[(qa <= self.lower) & (dq < 0)] = 0.0
         return joint_request(self.body, self.names, dq, snapshot.delta_or)

@@ -89,12 +89,10 @@ class Visibility:
         self.step_m, self.step_rad = step_m, step_rad
         self.model = build(model)
         trunk = self.model.trunk_index.start
-        head_start = self.model.head_index.start
         # the variables of the gradient: (index in q, finite-difference step, is it a length)
         self._vars = [(trunk, step_m, True), (trunk + 1, step_m, True), (trunk + 2, step_rad, False)]
         if head:
-            turning = (head_start, head_start + 2)  # α_b and θ_b (wrist_1 and wrist_3 for the robot)
-            self._vars += [(i, step_rad, False) for i in turning]
+            self._vars += [(i, step_rad, False) for i in self.model.view_turning]  # α_b, θ_b (wrist_1, wrist_2 for the robot)
         self._head_names = [self.model.names[i] for i, _h, _l in self._vars[3:]]
         self.writes = (keys.MOTION(body), keys.JOINT_MOTION(body)) if head else (keys.MOTION(body),)
         self._scene: m.Scene | None = None

@@ -163,6 +163,11 @@ class Manikin(KinematicBody):
         return self._head_index
 
     @property
+    def view_turning(self) -> tuple[int, int]:
+        """The coordinates that turn the view: α_b and θ_b (the paper's head agent)."""
+        return self._head_index.start, self._head_index.start + 2
+
+    @property
     def head_limits(self) -> HeadLimits:
         """The ergonomic head limits in force [rad]."""
         return self._head_limits

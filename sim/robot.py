@@ -116,6 +116,12 @@ class MobileManipulator(KinematicBody):
 
     head_index = wrist_index  # the same role as the manikin's head joint
 
+    @property
+    def view_turning(self) -> tuple[int, int]:
+        """The coordinates that turn the camera's view: wrist_1 (tilt) and wrist_2 (pan);
+        wrist_3 spins about the optical axis."""
+        return self._arm_index.start + 3, self._arm_index.start + 4
+
     def camera(self, q: ArrayLike) -> Sight:
         """The camera centre and its unit optical axis y_s, in the world."""
         return self.sight(q)

@@ -85,3 +85,32 @@ def test_no_joints_on_the_blackboard_means_no_request() -> None:
     """Without the manikin's joints (not yet published) the agent asks nothing."""
     sc = scene((1.0, 0.0, 1.0))
     assert len(HeadOrientation().step(Snapshot(0, {keys.SCENE: sc, keys.CONTROL: CONTROL}, CONTROL))) == 0
+
+
+def test_the_robot_camera_turns_toward_the_target_with_its_wrist() -> None:
+    """On the mobile manipulator the agent turns wrist_1 and wrist_2 (tilt, pan) and the camera axis
+    comes closer to the target (the robot has no `eye`: the shared `sight` is used)."""
+    from ardoise.agents.base import Snapshot
+    from ardoise.bus import keys
+    from ardoise.bus import messages as m
+    from ardoise.sim.models import build
+    from tests.unit.builders import DELTA_OR, control
+
+    robot = build("mobile_manipulator")
+    agent = HeadOrientation(body="robot", model="mobile_manipulator")
+    q = robot.neutral()
+    cam = robot.sight(q)
+    target = cam.position + np.array([1.0, 0.6, 0.4])  # ahead, to the left and up
+    sc = m.Scene(tick=0, name="r", leader="robot", bodies=[m.Body(name="robot", shape=m.Articulated(model="mobile_manipulator"), pose=m.Pose((0.0, 0.0, 0.0)), static=False)],
+                 target=m.Target(pose=m.Pose(tuple(target.tolist()))))
+    _e, before = agent.look_error(q, target)
+    for tick in range(200):
+        snap = Snapshot(tick, {keys.SCENE: sc, keys.JOINTS: m.Joints(tick=tick, positions={"robot": q.tolist()}), keys.CONTROL: control(tick)}, control(tick))
+        deltas = agent.step(snap)[keys.JOINT_MOTION("robot")].deltas
+        assert set(deltas) == {"wrist_1_joint", "wrist_2_joint", "wrist_3_joint"}
+        step = np.array([deltas[n] for n in ("wrist_1_joint", "wrist_2_joint", "wrist_3_joint")])
+        step = step / max(1.0, float(np.linalg.norm(step)))  # the master's clip
+        q[robot.wrist_index] += step * DELTA_OR
+        q = robot.clamp(q)
+    _e, after = agent.look_error(q, target)
+    assert after < 0.1 * before and after < np.radians(2)

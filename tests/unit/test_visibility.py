@@ -92,7 +92,7 @@ def test_the_robot_camera_uses_its_wrist() -> None:
     """For the mobile manipulator the head contributions go to its wrist joints (the camera's orientation)."""
     agent = Visibility(body="robot", model="mobile_manipulator")
     assert agent.writes == (keys.MOTION("robot"), keys.JOINT_MOTION("robot"))
-    assert agent._head_names == ["wrist_1_joint", "wrist_3_joint"]
+    assert agent._head_names == ["wrist_1_joint", "wrist_2_joint"]  # tilt and pan; wrist_3 spins about the axis
 
 
 def test_bad_parameters_name_what_was_expected() -> None:
