@@ -9,7 +9,9 @@ bring one of its frames to it (a hand, a tool, a camera), the paper's version
 applies to the trunk: turn θ so that the floor projection of y_m is collinear
 with that of u, and bring (x, y) as close to the target's floor projection as
 ``standoff_m`` allows (where the target can be seen within the head's limits,
-or reached by the arm; 0 goes right under it). The arm is another agent's.
+or reached by the arm; 0 goes right under it), ``lateral_m`` to the side (the
+right hand works right of the body); with ``face: approach`` the trunk faces along the target's z
+axis (an insertion direction) instead of toward the target. The arm is another agent's.
 """
 
 from __future__ import annotations
@@ -28,10 +30,17 @@ class Attraction:
     reads = (keys.SCENE, keys.POSES, keys.CONTROL)
     writes = (keys.LEADER_MOTION,)
 
-    def __init__(self, gain: float = 1.0, orientation_gain: float = 1.0, standoff_m: float = 0.0) -> None:
+    def __init__(
+        self, gain: float = 1.0, orientation_gain: float = 1.0, standoff_m: float = 0.0, lateral_m: float = 0.0, face: str = "target"
+    ) -> None:
+        if face not in ("target", "approach"):
+            raise InvalidParameter(f"face must be 'target' (turn toward it) or 'approach' (along the target's z axis), got {face!r}")
+        self.face = face
         if not 0.0 <= standoff_m < 100.0:
             raise InvalidParameter(f"standoff_m must be in [0, 100) m, got {standoff_m}")
-        self.standoff_m = standoff_m
+        if not abs(lateral_m) < 100.0:
+            raise InvalidParameter(f"lateral_m must be in (-100, 100) m, got {lateral_m}")
+        self.standoff_m, self.lateral_m = standoff_m, lateral_m
         if not 0.0 < gain <= 10.0:
             raise InvalidParameter(f"gain must be in (0, 10], got {gain}")
         if not 0.0 <= orientation_gain <= 10.0:
@@ -47,7 +56,7 @@ class Attraction:
         leader = next((b for b in scene.bodies if b.name == scene.leader), None)
         planar = leader is not None and isinstance(leader.shape, m.Articulated)
         if planar and (scene.target.goal == "sight" or scene.target.frame):
-            dp, dr = self.facing(dp, pose)
+            dp, dr = self.facing(dp, pose, quat_to_matrix(target.orientation)[:, 2])
         else:
             dr = rotation_error(pose.orientation, target.orientation)
         return Contribution(
@@ -59,14 +68,24 @@ class Attraction:
             }
         )
 
-    def facing(self, dp: np.ndarray, pose: m.Pose) -> tuple[np.ndarray, np.ndarray]:
-        """(position, rotation) errors that bring the base to ``standoff_m`` from the
-        target's floor projection, its forward axis y_m toward it."""
+    def facing(self, dp: np.ndarray, pose: m.Pose, approach: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(position, rotation) errors that put the target ``standoff_m`` ahead of the base and
+        ``lateral_m`` to its left (negative: to its right, e.g. for the right hand), seen from above.
+
+        ``face: target`` turns the base toward the target; ``face: approach`` turns it along the
+        floor projection of the target's z axis (``approach``), the way an object goes in."""
         flat = np.array([dp[0], dp[1], 0.0])
         d = float(np.linalg.norm(flat))
         if d < 1e-9:
             return np.zeros(3), np.zeros(3)
-        u = flat / d
         forward = quat_to_matrix(pose.orientation)[:, 0]  # the base's +x is the manikin's (and robot's) forward at θ = 0
-        yaw = float(np.arctan2(forward[0] * u[1] - forward[1] * u[0], forward @ u))
-        return u * (d - self.standoff_m), np.array([0.0, 0.0, yaw])
+        heading = float(np.arctan2(forward[1], forward[0]))
+        bearing = float(np.arctan2(flat[1], flat[0]))  # of the target, seen from the base
+        if self.face == "approach" and approach is not None and float(np.hypot(approach[0], approach[1])) > 1e-6:
+            want = float(np.arctan2(approach[1], approach[0]))
+        else:
+            want = bearing - float(np.arctan2(self.lateral_m, self.standoff_m)) if d > abs(self.lateral_m) else heading
+        yaw = float(np.angle(np.exp(1j * (want - heading))))
+        c, s = np.cos(want), np.sin(want)
+        stance = flat - np.array([c * self.standoff_m - s * self.lateral_m, s * self.standoff_m + c * self.lateral_m, 0.0])
+        return stance, np.array([0.0, 0.0, yaw])

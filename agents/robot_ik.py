@@ -23,7 +23,9 @@ not pushed further). With ``target_offset_m`` the goal point p* stops that far
 short of the target along the approach: the target orientation's +y axis (the
 frame's vision or tool axis y at the goal) with ``orientation``, else the line
 from the frame to the target (a tool touching a wall from a distance, a camera
-looking at an element from ``target_offset_m`` away). The base
+looking at an element from ``target_offset_m`` away). With ``engage_m`` the
+arm holds its ``carry_deg`` posture (neutral elsewhere) until the body's base is
+within that horizontal distance of the target, then reaches. The base
 stays to the attraction and repulsion agents unless its joints are listed. The
 request is in units of Δ_or (the master clips its norm to one Δ_or step).
 """
@@ -60,6 +62,8 @@ class RobotIK:
         damping: float = 1e-2,
         posture_gain: float = 0.05,
         limit_margin_rad: float = 0.05,
+        engage_m: float | None = None,
+        carry_deg: dict[str, float] | None = None,
     ) -> None:
         if damping <= 0 or posture_gain < 0 or limit_margin_rad < 0:
             raise InvalidParameter(f"damping must be > 0, posture_gain and limit_margin_rad >= 0, got {damping}, {posture_gain}, {limit_margin_rad}")
@@ -78,6 +82,14 @@ class RobotIK:
         self.arm = self._indices(model, joints)  # the columns of q that IK moves
         self.names = tuple(self.model.names[i] for i in self.arm)
         self.neutral = self.model.neutral()[self.arm]
+        if engage_m is not None and not engage_m > 0:
+            raise InvalidParameter(f"engage_m must be > 0 [m] (or left out), got {engage_m}")
+        self.engage_m = engage_m
+        self.carry = self.neutral.copy()  # the posture held until the target is within engage_m
+        for name, deg in (carry_deg or {}).items():
+            if name not in self.names:
+                raise InvalidParameter(f"carry_deg names {name!r}, which is not one of the joints IK moves: {', '.join(self.names)}")
+            self.carry[self.names.index(name)] = np.radians(deg)
         self.lower, self.upper = self.model.lower[self.arm] + self.margin, self.model.upper[self.arm] - self.margin
         self.writes = (keys.JOINT_MOTION(body),)
 
@@ -128,6 +140,12 @@ class RobotIK:
         if q is None:
             return Contribution()
         target: m.Pose = snapshot[keys.SCENE].target.pose
+        qa = q[self.arm]
+        if self.engage_m is not None:
+            base = self.model.trunk_index.start
+            far = float(np.hypot(target.position[0] - q[base], target.position[1] - q[base + 1])) > self.engage_m
+            if far:  # not yet: hold the carrying posture (an arm is not stretched toward a goal across the room)
+                return joint_request(self.body, self.names, self.carry - qa, snapshot.delta_or)
         jac = self.model.frame_jacobian(q, self.frame)[:, self.arm]
         v, w = self.position_weight, self.orientation_weight
         rows, errors = [], []
@@ -146,7 +164,6 @@ class RobotIK:
         jjt = j @ j.T + self.damping * np.eye(len(e))
         dq = j.T @ np.linalg.solve(jjt, e)
         null = np.eye(len(dq)) - j.T @ np.linalg.solve(jjt, j)  # damped null-space projector
-        qa = q[self.arm]
         dq += null @ (self.posture_gain * (self.neutral - qa))
         dq[(qa >= self.upper) & (dq > 0)] = 0.0  # the barrier: never push a joint past its limit
         dq[(qa <= self.lower) & (dq < 0)] = 0.0

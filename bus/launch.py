@@ -37,7 +37,7 @@ from ardoise.bus.session import BusConfig
 from ardoise.errors import SpecError
 
 Restart = Literal["never", "on-failure", "always"]
-Param = int | float | str | bool | list[int | float | str | bool] | None
+Param = int | float | str | bool | list[int | float | str | bool] | dict[str, int | float | str | bool] | None
 
 
 class AgentEntry(msgspec.Struct, frozen=True, forbid_unknown_fields=True):

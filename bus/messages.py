@@ -75,6 +75,10 @@ class Articulated(msgspec.Struct, frozen=True, tag="articulated", forbid_unknown
     The body's pose is where its planar base starts; its collision skin is the model's."""
 
     model: str
+    posture: dict[str, float] = {}  # starting joint positions by joint name [rad]; the others neutral
+
+    def __post_init__(self) -> None:
+        _finite("posture", tuple(self.posture.values()))
 
 
 Shape = Box | Cylinder | Sphere | Mesh | Articulated

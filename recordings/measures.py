@@ -197,7 +197,9 @@ def articulated(scene: m.Scene, joints: Changes, ticks: np.ndarray, notes: list[
         dev = deg[known] - neutral
         names = model.names[h]
         at_limit = (np.abs(deg[known] - lower) <= _AT_LIMIT_DEG) | (np.abs(deg[known] - upper) <= _AT_LIMIT_DEG)
-        manikin = body.shape.model == "manikin"
+        from ardoise.sim.manikin import Manikin
+
+        manikin = isinstance(model, Manikin)  # the human, with or without a carried object
         score, neck = _neck(joints, rows, ticks) if manikin else (None, None)
         if not manikin:
             notes.append(f"{body.name}: RULA neck score applies to the manikin only ({body.shape.model}: its head joint is the wrist)")

@@ -26,6 +26,11 @@ class Articulation:
         self.body = body
         base = body.trunk_index
         q = np.array(body.neutral(), dtype=np.float64)
+        names = list(body.names)
+        for joint, value in spec.shape.posture.items():  # type: ignore[union-attr]
+            if joint not in names:
+                raise InvalidParameter(f"{spec.name}: posture names joint {joint!r}, which model {spec.shape.model!r} does not have")  # type: ignore[union-attr]
+            q[names.index(joint)] = value
         r = quat_to_matrix(spec.pose.orientation)
         q[base.start] = spec.pose.position[0]
         q[base.start + 1] = spec.pose.position[1]

@@ -58,11 +58,12 @@ class Carried:
     placement: pin.SE3 = pin.SE3.Identity()
 
 
-# A crew oxygen bottle (Ø 0.12 m, 0.45 m long) held in the right fist, its axis along
-# the hand's x (forward when the arm hangs), its back end at the wrist.
+# A crew oxygen bottle (Ø 0.12 m, 0.45 m long) held in the right fist by its neck, in line
+# with the forearm (its axis along the hand's -y, down the arm when it hangs), so that a
+# straight arm carries it forward.
 OXYGEN_BOTTLE = Carried(
     "bottle", 0.06, 0.45, "right_hand",
-    pin.SE3(np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]), np.array([0.2, -0.08, 0.0])),
+    pin.SE3(np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]]), np.array([0.018, -0.33, 0.0])),
 )
 
 

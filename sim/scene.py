@@ -76,7 +76,8 @@ class MeshSpec(_Spec, frozen=True, tag_field="type", tag="mesh"):
 
 
 class ArticulatedSpec(_Spec, frozen=True, tag_field="type", tag="articulated"):
-    model: str  # manikin | mobile_manipulator (sim/models.py)
+    model: str  # manikin | manikin_bottle | mobile_manipulator (sim/models.py)
+    posture_deg: dict[str, float] = {}  # starting joint angles by joint name [deg]; the others neutral
 
 
 ShapeSpec = BoxSpec | CylinderSpec | SphereSpec | MeshSpec | ArticulatedSpec
@@ -219,8 +220,28 @@ class _Checker:
 
             if spec.model not in MODELS:
                 raise self.error(path + ("model",), f"expected one of {', '.join(MODELS)}, got {spec.model!r}")
-            return Articulated(model=spec.model)
+            return Articulated(model=spec.model, posture=self.posture(path + ("posture_deg",), spec))
         return self.mesh(path, spec)
+
+    def posture(self, path: tuple, spec: ArticulatedSpec) -> dict[str, float]:
+        """The starting joint angles [rad], checked against the model's joints and limits."""
+        if not spec.posture_deg:
+            return {}
+        from ardoise.sim.models import build
+
+        model = build(spec.model)
+        index = {n: i for i, n in enumerate(model.names)}
+        trunk = set(model.names[model.trunk_index])
+        out = {}
+        for name, deg in sorted(spec.posture_deg.items()):
+            if name not in index or name in trunk:
+                raise self.error(path + (name,), f"model `{spec.model}` has no joint `{name}` (the trunk is the body's pose); joints: {', '.join(n for n in model.names if n not in trunk)}")
+            rad = math.radians(deg)
+            i = index[name]
+            if not (math.isfinite(rad) and model.lower[i] - 1e-12 <= rad <= model.upper[i] + 1e-12):
+                raise self.error(path + (name,), f"expected an angle within [{math.degrees(model.lower[i]):.1f}, {math.degrees(model.upper[i]):.1f}] deg, got {deg}")
+            out[name] = rad
+        return out
 
     def mesh(self, path: tuple, spec: MeshSpec) -> Mesh:
         self.positive(path + ("scale",), spec.scale, "scale [m per file unit]")

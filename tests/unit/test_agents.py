@@ -286,12 +286,13 @@ def test_repulsion_moves_the_named_arm_joints_out_of_contact() -> None:
 
     model = build_model("manikin_bottle")
     arm = ["right_shoulder_Z", "right_shoulder_X", "right_shoulder_Y", "right_elbow_Z", "right_elbow_Y", "right_wrist_Z", "right_wrist_X"]
-    bottle_tip = model.frame_pose(model.neutral(), "bottle").position + [0.2, 0.0, 0.0]
+    frame = model.frame_pose(model.neutral(), "bottle")
+    beside = frame.position + [0.06 + 0.05 - 0.01, 0.0, 0.0]  # a block touching the bottle's side, 1 cm deep
     sc = m.Scene(
         tick=0, name="arm", leader="manikin",
         bodies=[
             m.Body(name="manikin", shape=m.Articulated(model="manikin_bottle"), pose=m.Pose((0.0, 0.0, 0.0)), static=False),
-            m.Body(name="block", shape=m.Box(size=(0.1, 0.1, 0.1)), pose=m.Pose(tuple((bottle_tip + [0.04, 0.0, 0.0]).tolist()))),
+            m.Body(name="block", shape=m.Box(size=(0.1, 0.1, 0.1)), pose=m.Pose(tuple(beside.tolist()))),
         ],
         target=m.Target(pose=m.Pose((1.0, 0.0, 1.0))),
     )
@@ -319,3 +320,24 @@ def test_repulsion_with_joints_needs_the_body() -> None:
 
     with pytest.raises(InvalidParameter, match="needs body"):
         Repulsion(joints=["right_elbow_Z"])
+
+
+def test_attraction_puts_the_target_ahead_and_to_the_side_for_a_frame_goal() -> None:
+    """For an articulated leader with a frame goal, the trunk goes to standoff_m ahead of the target
+    and lateral_m to its side; face: approach turns it along the target's z axis."""
+    from ardoise.sim.rotations import rpy_to_quat
+
+    along_x = tuple(float(v) for v in rpy_to_quat(0.0, math.pi / 2, 0.0))  # z axis along +x
+    sc = m.Scene(
+        tick=0, name="stance", leader="manikin",
+        bodies=[m.Body(name="manikin", shape=m.Articulated(model="manikin"), pose=m.Pose((0.0, 0.0, 0.0)), static=False)],
+        target=m.Target(pose=m.Pose((2.0, 1.0, 1.0), along_x), frame="eye"),
+    )
+    start = m.Pose((0.0, 0.0, 0.0), (0.0, 0.0, math.sin(0.2), math.cos(0.2)))
+    snap = Snapshot(1, {keys.SCENE: sc, keys.POSES: m.Poses(tick=1, poses={"manikin": start}), keys.CONTROL: control(1)}, control(1))
+    motion = Attraction(standoff_m=0.5, lateral_m=-0.2, face="approach").step(snap)[keys.LEADER_MOTION]
+    # the stance: 0.5 m behind the target along +x and 0.2 m to its left (the target on the right), facing +x
+    assert np.asarray(motion.translation) * DELTA_POS == pytest.approx([1.5, 1.2, 0.0])
+    assert motion.rotation[2] * DELTA_OR == pytest.approx(-0.4)
+    with pytest.raises(InvalidParameter, match="face must be"):
+        Attraction(face="sideways")

@@ -166,3 +166,24 @@ def test_parameters_are_checked_where_they_enter() -> None:
         RobotIK(orientation=True, aim=True)
     with pytest.raises(InvalidParameter, match=r"0 only with orientation or aim \(else there is no task\)"):
         RobotIK(position_weight=0.0)
+
+
+def test_far_from_the_target_the_arm_holds_its_carrying_posture() -> None:
+    """With engage_m, a base farther than that from the target only pulls the arm to carry_deg;
+    within it, the arm reaches (the request points the frame toward the target)."""
+    arm = ["right_shoulder_Z", "right_elbow_Z"]
+    agent = RobotIK(body="manikin", model="manikin_bottle", frame="bottle", joints=arm, engage_m=1.0, carry_deg={"right_shoulder_Z": 60})
+    model = agent.model
+    q = model.neutral()
+
+    def request(target: tuple[float, float, float]) -> dict[str, float]:
+        sc = scene(target, model="manikin_bottle", name="manikin")
+        snap = Snapshot(1, {keys.SCENE: sc, keys.JOINTS: m.Joints(tick=1, positions={"manikin": q.tolist()}), keys.CONTROL: CONTROL}, CONTROL)
+        return agent.step(snap)[keys.JOINT_MOTION("manikin")].deltas
+
+    far = request((3.0, 0.0, 1.0))
+    assert far["right_shoulder_Z"] == pytest.approx(math.radians(60) / CONTROL.delta_or) and far["right_elbow_Z"] == 0.0
+    near = request((0.6, -0.2, 1.2))  # ahead and up: the shoulder lifts the arm
+    assert near["right_shoulder_Z"] > 0 and near != far
+    with pytest.raises(InvalidParameter, match="carry_deg names 'left_elbow_Z'"):
+        RobotIK(body="manikin", model="manikin_bottle", frame="bottle", joints=arm, carry_deg={"left_elbow_Z": 10})

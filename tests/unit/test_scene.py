@@ -327,3 +327,44 @@ def test_trap_start_jitter_keeps_the_bottle_in_front_of_the_panel() -> None:
     for seed in range(1, 51):
         scene = load_scene(path, seed=seed)
         assert next(b for b in scene.bodies if b.name == scene.leader).pose.position[0] < -0.3
+
+
+CARRYING = """\
+name: posture
+leader: manikin
+bodies:
+  - name: manikin
+    static: false
+    shape:
+      type: articulated
+      model: manikin_bottle
+      posture_deg: {right_shoulder_Z: 60, right_elbow_Z: 30}
+target:
+  position: [1.0, 0.0, 1.0]
+  frame: bottle
+"""
+
+
+def test_an_articulated_body_starts_in_its_posture(tmp_path: Path) -> None:
+    """posture_deg sets starting joint angles (radians in the scene message, degrees in the file)."""
+    from ardoise.sim.world import World
+
+    scene = load_text(tmp_path, CARRYING)
+    shape = scene.bodies[0].shape
+    assert shape.posture == pytest.approx({"right_elbow_Z": math.radians(30), "right_shoulder_Z": math.radians(60)})
+    world = World(scene)
+    q = world.joints(0).positions["manikin"]
+    from ardoise.sim.models import build
+
+    names = build("manikin_bottle").names
+    assert q[names.index("right_shoulder_Z")] == pytest.approx(math.radians(60))
+    assert scene.target.frame == "bottle"
+
+
+def test_a_posture_names_real_joints_within_their_limits(tmp_path: Path) -> None:
+    message = error_of(tmp_path, CARRYING.replace("right_elbow_Z: 30", "right_elbo_Z: 30"))
+    assert "field `bodies[0].shape.posture_deg.right_elbo_Z`" in message and "has no joint `right_elbo_Z`" in message
+    message = error_of(tmp_path, CARRYING.replace("right_elbow_Z: 30", "right_elbow_Z: 200"))
+    assert "expected an angle within [0.0, 150.0] deg, got 200" in message
+    message = error_of(tmp_path, CARRYING.replace("frame: bottle", "frame: bottel"))
+    assert "model `manikin_bottle` has no frame `bottel`" in message

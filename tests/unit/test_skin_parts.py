@@ -16,7 +16,7 @@ MODEL = build("manikin_bottle")
 def scene() -> m.Scene:
     bodies = [
         m.Body(name="manikin", shape=m.Articulated(model="manikin_bottle"), pose=m.Pose((0.0, 0.0, 0.0)), static=False),
-        m.Body(name="wall", shape=m.Box(size=(0.05, 2.0, 2.0)), pose=m.Pose((0.42, 0.0, 1.0))),
+        m.Body(name="wall", shape=m.Box(size=(0.05, 2.0, 2.0)), pose=m.Pose((0.25, 0.0, 1.0))),
         m.Body(name="pipe", shape=m.Cylinder(radius=0.03, length=1.0), pose=m.Pose((0.1, -0.2, 0.4), (0.7071067811865476, 0.0, 0.0, 0.7071067811865476))),
     ]
     return m.Scene(tick=0, name="parts", leader="manikin", bodies=bodies, target=m.Target(pose=m.Pose((1.0, 0.0, 1.0))))
@@ -27,8 +27,8 @@ def test_the_bottle_is_part_of_the_skin_at_the_right_hand() -> None:
     assert len(MODEL.part_geometries) == len(build("manikin").part_geometries) + 1
     q = MODEL.neutral()
     hand, bottle = MODEL.frame_pose(q, "right_hand"), MODEL.frame_pose(q, "bottle")
-    assert np.linalg.norm(bottle.position - hand.position) < 0.3
-    assert np.allclose(bottle.rotation[:, 2], [1.0, 0.0, 0.0], atol=1e-9)  # its axis forward when the arm hangs
+    assert np.linalg.norm(bottle.position - hand.position) < 0.4
+    assert np.allclose(bottle.rotation[:, 2], [0.0, 0.0, -1.0], atol=1e-9)  # in line with the hanging arm
 
 
 def test_a_joint_moves_only_its_subtree() -> None:
