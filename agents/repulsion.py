@@ -115,7 +115,7 @@ class Repulsion:
             dq = q.copy()
             dq[i] += h
             rest = np.delete(base, moved)
-            s = min(float(rest.min()) if rest.size else math.inf, float(skin.part_distances(dq, horizon, moved, pairs).min()))
+            s = min(float(rest.min()) if rest.size else math.inf, float(skin.part_distances(dq, horizon, moved, pairs, exact=False).min()))
             return max(0.0, self.margin_m - s)
 
         delta_pos, delta_or = snapshot.delta_pos, snapshot.delta_or

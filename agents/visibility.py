@@ -128,9 +128,9 @@ class Visibility:
         cone = fcl.CollisionObject(fcl.Cone(max(length * math.tan(half_angle), 1e-4), length), tf)
         return [pair_distance(cone, obj, surface, exact)[0] for _name, obj, surface, _curved in obstacles]
 
-    def cone_cost(self, q: np.ndarray, target: np.ndarray, half_angle: float, obstacles) -> float:  # type: ignore[no-untyped-def]
+    def cone_cost(self, q: np.ndarray, target: np.ndarray, half_angle: float, obstacles, exact: bool = True) -> float:  # type: ignore[no-untyped-def]
         """Σ over ``obstacles`` of max(0, margin − signed distance to the cone) [m]."""
-        return sum(max(0.0, self.margin_m - s) for s in self.distances(q, target, half_angle, obstacles))
+        return sum(max(0.0, self.margin_m - s) for s in self.distances(q, target, half_angle, obstacles, exact))
 
     def view_angle(self, q: np.ndarray, target: np.ndarray) -> float:
         """Angle between the vision axis y_s and u, the direction to the target [rad]."""
@@ -169,7 +169,8 @@ class Visibility:
             plus, minus = q.copy(), q.copy()
             plus[i] += h
             minus[i] -= h
-            g = (self.cone_cost(plus, target, width, near) - self.cone_cost(minus, target, width, near)) / (2 * h)
+            # one GJK call a pair: its small overestimate is the same on both sides of the difference
+            g = (self.cone_cost(plus, target, width, near, False) - self.cone_cost(minus, target, width, near, False)) / (2 * h)
             v[k] = -g * (delta_pos if is_length else delta_or)  # the cost's change for one Δ step
         n = float(np.linalg.norm(v))
         if n == 0.0:

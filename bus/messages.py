@@ -76,6 +76,7 @@ class Articulated(msgspec.Struct, frozen=True, tag="articulated", forbid_unknown
 
     model: str
     posture: dict[str, float] = {}  # starting joint positions by joint name [rad]; the others neutral
+    head_limits_deg: tuple[float, float, float, float] | None = None  # manikin: flexion, extension, lateral bending, axial rotation
 
     def __post_init__(self) -> None:
         _finite("posture", tuple(self.posture.values()))

@@ -16,7 +16,8 @@ import numpy as np
 
 from ardoise.bus import messages as m
 from ardoise.errors import InvalidParameter
-from ardoise.sim.models import MODELS, build
+from ardoise.sim.models import MODELS
+from ardoise.sim.models import of as model_of
 from ardoise.sim.rotations import angle_between_quats
 from ardoise.sim.sightline import SEGMENT_RADIUS_M, TARGET_MARGIN_M, Sightline
 
@@ -121,7 +122,7 @@ def leader(scene: m.Scene, poses: Changes, joints: Changes, ticks: np.ndarray) -
     distance = np.linalg.norm(positions[i] - goal, axis=1)
     final = pose_of[i[-1] - 1] if i[-1] > 0 else start
     angle = angle_between_quats(final.orientation, target.pose.orientation)
-    model = build(body.shape.model) if body is not None and isinstance(body.shape, m.Articulated) and body.shape.model in MODELS else None
+    model = model_of(body.shape) if body is not None and isinstance(body.shape, m.Articulated) and body.shape.model in MODELS else None
     qs = [j.positions.get(scene.leader) for j in joints.values] if model is not None else []  # type: ignore[attr-defined]
     if model is None or not (target.goal == "sight" or target.frame) or not any(q is not None and len(q) == model.nq for q in qs):
         return Leader(path, distance, math.degrees(angle), "base")
@@ -180,7 +181,7 @@ def articulated(scene: m.Scene, joints: Changes, ticks: np.ndarray, notes: list[
         if body.shape.model not in MODELS:
             notes.append(f"{body.name}: unknown articulated model {body.shape.model!r}, no head measures")
             continue
-        model = build(body.shape.model)
+        model = model_of(body.shape)
         h = model.head_index
         qs = [j.positions.get(body.name) for j in joints.values]  # type: ignore[attr-defined]
         if not any(q is not None for q in qs):
@@ -255,10 +256,10 @@ def visibility(scene: m.Scene, joints: Changes, poses: Changes, ticks: np.ndarra
         notes.append("articulated and visibility: null, the scene has no articulated body (no head, no eye or camera)")
         return None
     viewer = next((b for b in arts if b.name == scene.leader), arts[0])
-    model = build(viewer.shape.model)  # type: ignore[union-attr]
+    model = model_of(viewer.shape)  # type: ignore[union-attr]
     excluded = sorted({viewer.name, scene.leader})
     line = Sightline(scene, exclude=excluded)
-    others = [(b.name, build(b.shape.model)) for b in arts if b.name != viewer.name]  # type: ignore[union-attr]
+    others = [(b.name, model_of(b.shape)) for b in arts if b.name != viewer.name]  # type: ignore[union-attr]
     target = np.array(scene.target.pose.position, float)
     movable = {b.name for b in scene.bodies if not b.static and not isinstance(b.shape, m.Articulated)}
     last = int(ticks[-1])

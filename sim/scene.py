@@ -78,6 +78,7 @@ class MeshSpec(_Spec, frozen=True, tag_field="type", tag="mesh"):
 class ArticulatedSpec(_Spec, frozen=True, tag_field="type", tag="articulated"):
     model: str  # manikin | manikin_bottle | mobile_manipulator (sim/models.py)
     posture_deg: dict[str, float] = {}  # starting joint angles by joint name [deg]; the others neutral
+    head_limits_deg: tuple[float, float, float, float] | None = None  # manikin: flexion, extension, lateral bending, axial rotation [deg]
 
 
 ShapeSpec = BoxSpec | CylinderSpec | SphereSpec | MeshSpec | ArticulatedSpec
@@ -220,7 +221,14 @@ class _Checker:
 
             if spec.model not in MODELS:
                 raise self.error(path + ("model",), f"expected one of {', '.join(MODELS)}, got {spec.model!r}")
-            return Articulated(model=spec.model, posture=self.posture(path + ("posture_deg",), spec))
+            limits = spec.head_limits_deg
+            if limits is not None:
+                if not spec.model.startswith("manikin"):
+                    raise self.error(path + ("head_limits_deg",), f"head limits apply to a manikin, not to model `{spec.model}`")
+                for i, v in enumerate(limits):
+                    if not (math.isfinite(v) and 0.0 < v < 180.0):
+                        raise self.error(path + ("head_limits_deg", i), f"expected a limit in (0, 180) deg (flexion, extension, lateral bending, axial rotation), got {v}")
+            return Articulated(model=spec.model, posture=self.posture(path + ("posture_deg",), spec), head_limits_deg=limits)
         return self.mesh(path, spec)
 
     def posture(self, path: tuple, spec: ArticulatedSpec) -> dict[str, float]:
@@ -229,7 +237,7 @@ class _Checker:
             return {}
         from ardoise.sim.models import build
 
-        model = build(spec.model)
+        model = build(spec.model, tuple(spec.head_limits_deg) if spec.head_limits_deg is not None else None)
         index = {n: i for i, n in enumerate(model.names)}
         trunk = set(model.names[model.trunk_index])
         out = {}

@@ -17,7 +17,7 @@ from ardoise.bus import messages as m
 from ardoise.bus.tick import Displacement, JointDisplacement
 from ardoise.sim.articulation import Articulation
 from ardoise.sim.collision import CollisionWorld
-from ardoise.sim.models import build
+from ardoise.sim.models import of as model_of
 from ardoise.sim.skin import SkinCollision
 from ardoise.sim.rotations import angle_between_quats, normalise, quat_multiply, rotvec_to_quat
 
@@ -31,7 +31,7 @@ class World:
         self._articulated: dict[str, Articulation] = {}
         for b in scene.bodies:
             if isinstance(b.shape, m.Articulated):
-                self._articulated[b.name] = Articulation(b, build(b.shape.model))
+                self._articulated[b.name] = Articulation(b, model_of(b.shape))
             elif not b.static:
                 self._position[b.name] = np.array(b.pose.position, dtype=np.float64)
                 self._orientation[b.name] = np.array(b.pose.orientation, dtype=np.float64)

@@ -368,3 +368,23 @@ def test_a_posture_names_real_joints_within_their_limits(tmp_path: Path) -> None
     assert "expected an angle within [0.0, 150.0] deg, got 200" in message
     message = error_of(tmp_path, CARRYING.replace("frame: bottle", "frame: bottel"))
     assert "model `manikin_bottle` has no frame `bottel`" in message
+
+
+def test_head_limits_are_configurable_per_scene(tmp_path: Path) -> None:
+    """head_limits_deg replaces the manikin's ergonomic head limits: the world clamps the head there."""
+    from ardoise.bus.tick import JointDisplacement
+    from ardoise.sim.world import World
+
+    text = CARRYING.replace("      model: manikin_bottle\n", "      model: manikin_bottle\n      head_limits_deg: [30, 20, 15, 45]\n")
+    scene = load_text(tmp_path, text)
+    assert scene.bodies[0].shape.head_limits_deg == (30.0, 20.0, 15.0, 45.0)
+    world = World(scene)
+    world.apply({"joints/manikin": JointDisplacement({"middle_cervical_Y": 2.0, "middle_cervical_Z": -2.0})})
+    q = world.joints(1).positions["manikin"]
+    from ardoise.sim.models import build
+
+    names = build("manikin_bottle").names
+    assert q[names.index("middle_cervical_Y")] == pytest.approx(math.radians(45))
+    assert q[names.index("middle_cervical_Z")] == pytest.approx(-math.radians(20))
+    message = error_of(tmp_path, text.replace("[30, 20, 15, 45]", "[30, 20, 15, 0]"))
+    assert "field `bodies[0].shape.head_limits_deg[3]`: expected a limit in (0, 180) deg" in message
