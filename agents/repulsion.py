@@ -97,6 +97,7 @@ class Repulsion:
         if self.joints and body.name != self.body:
             raise InvalidParameter(f"repulsion was set up for joints of {self.body!r}, but the leader is {body.name!r}")
         skin = self._skin(scene, body)
+        skin.set_poses(snapshot[keys.POSES].poses)  # moving obstacles where they are now
         variables = self._variables(skin.body)
         horizon = self.margin_m + 0.01
         base, pairs = skin.near_pairs(q, horizon, self.margin_m + 0.01)  # per skin part, and the obstacles near each

@@ -13,12 +13,13 @@ from __future__ import annotations
 
 
 import math
+from collections.abc import Mapping
 
 import fcl
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ardoise.bus.messages import Articulated, Cylinder, Scene
+from ardoise.bus.messages import Articulated, Cylinder, Pose, Scene
 from ardoise.sim.collision import CollisionMeasure, fcl_geometry, fcl_transform, pair_distance, summarise
 from ardoise.sim.kinematics import KinematicBody
 
@@ -29,13 +30,27 @@ class SkinCollision:
     def __init__(self, scene: Scene, name: str, body: KinematicBody) -> None:
         self.body = body
         self._others = []
+        self._shapes: dict[str, tuple[int, object, object]] = {}  # movable body -> (index, shape, pose now)
         for b in scene.bodies:
             if b.name == name or isinstance(b.shape, Articulated):
                 continue
             geometry = fcl_geometry(b.shape)
             obj = fcl.CollisionObject(geometry, fcl_transform(b.pose))
+            if not b.static:
+                self._shapes[b.name] = (len(self._others), b.shape, b.pose)
             self._others.append((b.name, obj, isinstance(geometry, fcl.BVHModel), _bound(b.shape, b.pose)))
         self._radii = np.array([_part_radius(g) for g in body.part_geometries], float)
+
+    def set_poses(self, poses: Mapping[str, Pose]) -> None:
+        """Place the scene's movable rigid bodies (moving obstacles) where ``poses`` says."""
+        for name, (i, shape, current) in self._shapes.items():
+            pose = poses.get(name)
+            if pose is None or pose == current:
+                continue
+            other, obj, surface, _bound_fn = self._others[i]
+            obj.setTransform(fcl_transform(pose))
+            self._others[i] = (other, obj, surface, _bound(shape, pose))
+            self._shapes[name] = (i, shape, pose)
 
     def _pairs(self, q: ArrayLike, horizon_m: float):  # type: ignore[no-untyped-def]
         skin = self.body.collision_objects(np.asarray(q, float))

@@ -108,6 +108,7 @@ class World:
             c = self._cached[1]
             return m.Collision(tick=tick, in_collision=c.in_collision, penetration_m=c.penetration_m, clearance_m=c.clearance_m, contacts=c.contacts)
         if self._skin is not None:
+            self._skin.set_poses({n: self.pose(n) for n in self._position})
             r = self._skin.measure(self._articulated[self.leader].q)
             c = m.Collision(
                 tick=tick, in_collision=r.in_collision, penetration_m=float(r.penetration_m),

@@ -62,3 +62,26 @@ def test_part_distances_agree_with_the_measure(seed: int) -> None:
         assert per_part[part] <= 0.05 and obstacles
         again = skin.part_distances(q, 1.0, [part], near)
         assert again[0] == pytest.approx(per_part[part], abs=1e-9)
+
+
+def test_a_moving_obstacle_is_where_the_poses_say() -> None:
+    """A movable rigid body (a trolley rolling in) is measured at its current pose, and the
+    manikin's repulsion pushes the trunk away from where it is now, not from where it started."""
+    from ardoise.agents.base import Snapshot
+    from ardoise.agents.repulsion import Repulsion
+    from ardoise.bus import keys
+    from tests.unit.builders import control
+
+    trolley = m.Body(name="trolley", shape=m.Box(size=(0.4, 0.4, 1.0)), pose=m.Pose((2.0, 0.0, 0.5)), static=False)
+    man = m.Body(name="manikin", shape=m.Articulated(model="manikin"), pose=m.Pose((0.0, 0.0, 0.0)), static=False)
+    sc = m.Scene(tick=0, name="moving", leader="manikin", bodies=[man, trolley], target=m.Target(pose=m.Pose((5.0, 0.0, 0.0))))
+    model = build("manikin")
+    skin = SkinCollision(sc, "manikin", model)
+    q = model.neutral()
+    far = skin.signed_distance(q)
+    near_pose = m.Pose((0.0, 0.32, 0.5))  # rolled up against its left side
+    skin.set_poses({"trolley": near_pose})
+    assert far > 1.0 and skin.signed_distance(q) < 0.03
+    snap = Snapshot(2, {keys.SCENE: sc, keys.POSES: m.Poses(tick=2, poses={"trolley": near_pose}), keys.JOINTS: m.Joints(tick=2, positions={"manikin": q.tolist()}), keys.CONTROL: control(2)}, control(2))
+    push = Repulsion(margin_m=0.05).step(snap)[keys.LEADER_MOTION]
+    assert push.translation[1] < 0 and abs(push.translation[1]) > abs(push.translation[0])  # away from the trolley, to the right
