@@ -265,6 +265,11 @@ class Store:
         with self._lock:
             self._latest[key.name] = payload
 
+    def latest(self, name: str) -> bytes | None:
+        """The latest payload of key ``name`` this process wrote, or None."""
+        with self._lock:
+            return self._latest.get(name)
+
     def _on_query(self, query: zenoh.Query) -> None:
         selector = zenoh.KeyExpr(str(query.key_expr))
         with self._lock:

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from typing import Generic, TypeVar
 
 from ardoise.bus import messages as m
+from ardoise.bus import physics_messages as pm
 
 M = TypeVar("M")
 
@@ -85,6 +86,9 @@ CONTROL = Key("control/state", m.ControlState, blackboard=True)
 INPUT = KeyFamily("input/{}", m.Input, blackboard=True)
 MOCAP_INPUT = KeyFamily("input/{}/frame", m.MocapInput, blackboard=True)
 AGENT_MEMO = KeyFamily("agent/{}/memo", m.AgentMemo, blackboard=True)  # written by the sim from the agent's memo
+PHYSICS = Key("world/physics", pm.PhysicsState, blackboard=True)  # the physical manikin (physics mode)
+FEASIBILITY = Key("world/feasibility", pm.Feasibility, blackboard=True)  # control points that cannot follow (physics mode)
+PLANT = KeyFamily("plant/{}", m.FmuOutputs, blackboard=True)  # the outputs of FMU <name>, stepped by the sim
 
 # --- what agents write: motions of bodies, inside their contributions ---
 LEADER_MOTION = Key("motion/leader", m.Motion)
@@ -111,9 +115,10 @@ LATE = Key("diag/late", m.Late, deterministic=False)
 DROPS = Key("diag/drops", m.Drops, deterministic=False)
 LATENCY = KeyFamily("diag/latency/{}", m.Latency, deterministic=False)
 LOG = KeyFamily("diag/log/{}", m.LogLine, deterministic=False)
+FMU_ERROR = KeyFamily("diag/fmu/{}", m.FmuError, deterministic=False)  # the failure that ended the run
 
-KEYS: tuple[Key, ...] = (LEADER_MOTION, SCENE, POSES, COLLISION, JOINTS, CONTROL, TICK, OUTCOME, LEDGER, CONTROL_REQUEST, RECORDER_ACK, STALL, LATE, DROPS)
-FAMILIES: tuple[KeyFamily, ...] = (MOTION, JOINT_MOTION, INPUT, MOCAP_INPUT, AGENT_MEMO, CONTRIBUTION, DEVICE, MOCAP, AGENT_INFO, REJECTED, LATENCY, LOG)
+KEYS: tuple[Key, ...] = (LEADER_MOTION, SCENE, POSES, COLLISION, JOINTS, CONTROL, TICK, OUTCOME, LEDGER, CONTROL_REQUEST, RECORDER_ACK, STALL, LATE, DROPS, PHYSICS, FEASIBILITY)
+FAMILIES: tuple[KeyFamily, ...] = (MOTION, JOINT_MOTION, INPUT, MOCAP_INPUT, AGENT_MEMO, PLANT, CONTRIBUTION, DEVICE, MOCAP, AGENT_INFO, REJECTED, LATENCY, LOG, FMU_ERROR)
 
 
 def lookup(name: str) -> Key:

@@ -15,6 +15,9 @@ agents:
   - {name: mine, kind: "my_agents:Mine", restart: on-failure}
 devices:
   - {name: spacemouse, kind: track, file: operator.csv}
+physics: {...}             # the world is a physical manikin driven by motion capture (bus/physics_spec.py)
+fmus:                      # plant dynamics as co-simulation FMUs (sim/fmu_launch.py)
+  - {name: joint, file: joint.fmu, inputs: {torque: "input/spacemouse.sample.translation[0]"}, outputs: [angle]}
 record: {enabled: true, path: "{out}/{run}.mcap"}   # {out}: the --out folder (default runs/)
 ```
 
@@ -32,7 +35,8 @@ from typing import Literal
 
 import msgspec
 
-from ardoise.bus import specfile
+from ardoise.bus import physics_spec, specfile
+from ardoise.bus.physics_spec import PhysicsEntry
 from ardoise.bus.session import BusConfig
 from ardoise.errors import SpecError
 
@@ -85,6 +89,18 @@ class RecordEntry(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     path: str = "{out}/{run}.mcap"  # {out}: the run's output folder, {run}: the run id
 
 
+class FmuEntry(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    """A co-simulation FMU stepped by the sim once per tick, in a worker process (``sim/fmu_launch.py``)."""
+
+    name: str  # its outputs go on plant/<name>
+    file: str  # the .fmu, relative to the launch file
+    step_s: float | None = None  # doStep size [s]; default: the tick period (it must divide it)
+    inputs: dict[str, str] = {}  # FMU input variable <- "<blackboard key>.<path to a number>"
+    outputs: list[str] = []  # FMU variables published on plant/<name> each tick
+    parameters: dict[str, float | int | bool] = {}  # start values
+    timeout_s: float = 10.0  # longest wait for one answer of its worker [s]
+
+
 class LaunchSpec(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     scene: str
     run: str = "run"
@@ -99,6 +115,8 @@ class LaunchSpec(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     stop_on_goal: bool = True
     agents: list[AgentEntry] = []
     devices: list[DeviceEntry] = []
+    fmus: list[FmuEntry] = []
+    physics: PhysicsEntry | None = None
     record: RecordEntry = RecordEntry()
     bus: BusConfig | None = None
 
@@ -154,6 +172,8 @@ def _check(spec: LaunchSpec, source: str, lines: dict) -> None:
             raise err(("devices", i, "source"), "a recording device needs the name of the recorded device to feed back")
         if d.lockstep and d.kind not in PLAYERS:
             raise err(("devices", i, "lockstep"), f"a live {d.kind} device cannot be lockstep (only {', '.join(PLAYERS)} can)")
+    if spec.physics is not None:
+        physics_spec.check(spec.physics, spec.tick_hz, spec.devices, err)
 
 
 def _absolute(path: str, base: Path) -> str:
@@ -186,6 +206,15 @@ def load(path: str | os.PathLike, run_id: str | None = None) -> Launch:
                     raise specfile.spec_error(source, lines, ("devices", i, field), f"no such file {paths[field]}")
         devices.append(msgspec.structs.replace(d, **paths))
     spec = msgspec.structs.replace(spec, scene=scene, devices=devices)
+    if spec.physics is not None:  # the names it uses, against the scene body's model
+        from ardoise.sim.physics_config import check_launch
+
+        check_launch(spec.physics, scene, lambda p, reason: specfile.spec_error(source, lines, p, reason))
+    if spec.fmus:
+        from ardoise.sim.fmu_launch import check_fmus
+
+        fmus = check_fmus(spec.fmus, spec.tick_hz, base, lambda p, reason: specfile.spec_error(source, lines, ("fmus", *p), reason))
+        spec = msgspec.structs.replace(spec, fmus=fmus)
     return Launch(spec=spec, run_id=run_id or new_run_id(spec.run), source=str(Path(path).resolve()), text=text, base_dir=str(base))
 
 

@@ -71,7 +71,8 @@ class Mesh(msgspec.Struct, frozen=True, tag="mesh", forbid_unknown_fields=True):
 class Articulated(msgspec.Struct, frozen=True, tag="articulated", forbid_unknown_fields=True):
     """A kinematic chain from a model every process builds the same way (``sim/models.py``):
     ``manikin`` (the virtual human), ``manikin_bottle`` (holding an oxygen bottle in its right
-    hand) or ``mobile_manipulator`` (a UR5 on a mobile base).
+    hand) or ``mobile_manipulator`` (a UR5 on a mobile base); the physics mode's manikins are
+    ``humanoid`` and ``sample_humanoid`` (``sim/humanoid.py``, driven by the launch file's ``physics:``).
     The body's pose is where its planar base starts; its collision skin is the model's."""
 
     model: str
@@ -309,12 +310,14 @@ class AgentControl(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     paused: bool = False
 
 
-class ControlState(Message, frozen=True, tag="ControlState/1"):
-    """Live control as of ``tick``: rates, pause/work, Δ_pos, Δ_or."""
+class ControlState(Message, frozen=True, tag="ControlState/1", omit_defaults=True):
+    """Live control as of ``tick``: rates, pause/work, Δ_pos, Δ_or, and the physics mode's
+    virtual guides on or off (``guides``, left out of the bytes when there are none)."""
 
     delta_pos: float  # [m]
     delta_or: float  # [rad]
     agents: dict[str, AgentControl]
+    guides: dict[str, bool] = {}  # guide name -> on (physics mode)
 
 
 class ControlRequest(Message, frozen=True, tag="ControlRequest/1"):
@@ -329,6 +332,8 @@ class ControlRequest(Message, frozen=True, tag="ControlRequest/1"):
     paused: bool | None = None
     delta_pos: float | None = None
     delta_or: float | None = None
+    guide: str | None = None  # physics mode: the virtual guide to switch
+    guide_on: bool | None = None  # ... on (True) or off (False)
 
 
 class Outcome(Message, frozen=True, tag="Outcome/1"):
@@ -396,3 +401,24 @@ class LogLine(Message, frozen=True, tag="LogLine/1"):
     level: str
     text: str
 
+
+
+# --- the plant as FMUs (sim/fmu_plant.py) ----------------------------------------
+
+
+class FmuOutputs(Message, frozen=True, tag="FmuOutputs/1"):
+    """The outputs of FMU ``fmu`` as of ``tick``: after its initialisation (tick 0), then after
+    the doStep from tick - 1 to tick, by variable name (units as the FMU declares them)."""
+
+    fmu: str
+    values: dict[str, float]
+
+    def __post_init__(self) -> None:
+        _finite("values", tuple(self.values.values()))
+
+
+class FmuError(Message, frozen=True, tag="FmuError/1"):
+    """FMU ``fmu`` failed at ``tick`` (its doStep, its worker process); the run ends with it."""
+
+    fmu: str
+    cause: str

@@ -98,11 +98,20 @@ def apply_request(control: m.ControlState, req: m.ControlRequest, tick: int) -> 
         agents[req.agent] = m.AgentControl(rate=rate, paused=a.paused if req.paused is None else req.paused)
     elif req.rate is not None or req.paused is not None:
         return control, "rate and paused need an agent"
+    guides = control.guides
+    if req.guide is not None:
+        if req.guide not in guides:
+            return control, f"unknown guide {req.guide!r}; guides: {', '.join(guides) or 'none'}"
+        if req.guide_on is None:
+            return control, f"guide {req.guide!r}: say guide_on true (on) or false (off)"
+        guides = {**guides, req.guide: req.guide_on}
+    elif req.guide_on is not None:
+        return control, "guide_on needs a guide"
     dp = control.delta_pos if req.delta_pos is None else req.delta_pos
     do = control.delta_or if req.delta_or is None else req.delta_or
     if not (math.isfinite(dp) and dp > 0 and math.isfinite(do) and do > 0):
         return control, f"delta_pos and delta_or must be finite and > 0, got {dp}, {do}"
-    return m.ControlState(tick=tick, delta_pos=dp, delta_or=do, agents=agents), ""
+    return m.ControlState(tick=tick, delta_pos=dp, delta_or=do, agents=agents, guides=guides), ""
 
 
 class Barrier:

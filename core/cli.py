@@ -50,6 +50,7 @@ def _print_outcome(result, out, report: list[str] | None = None) -> None:
                 f"  path length      {o.get('path_length_m')} m",
                 f"  recording        {result.recording if result.recording else 'off'}",
                 *(report or []),
+                *([f"  aborted          {o['aborted']}"] if o.get("aborted") else []),
                 f"  exit code        {result.code}" + (f" ({'; '.join(result.failures)})" if result.failures else ""),
             ]
         )
@@ -110,7 +111,34 @@ def _write_report(result) -> list[str]:
         files = write(result.recording, wall_s=wall, wall_source="the sim process's run loop, tick 0 to the stop tick (printed by the sim; not in the recording)")
     except Exception as exc:  # noqa: BLE001 - the report must not change the run's exit code
         return [f"  report           failed: {type(exc).__name__}: {exc}"]
-    return [f"  report           {files.json}", f"                   {files.png}"]
+    return [f"  report           {files.json}", f"                   {files.png}", *_physics_report(result.recording)]
+
+
+def _physics_report(recording) -> list[str]:
+    """The physics mode's figures beside the recording, when it has world/physics (an error is printed, never raised)."""
+    from ardoise.bus import keys
+    from ardoise.recordings.mcapfile import read
+
+    try:
+        if not read(recording).topic(keys.PHYSICS.name):
+            return []
+        from ardoise.recordings import physics_report
+
+        files = physics_report.write([recording])
+    except Exception as exc:  # noqa: BLE001 - the report must not change the run's exit code
+        return [f"  physics report   failed: {type(exc).__name__}: {exc}"]
+    return [f"  physics report   {files.json}", f"                   {files.png}", *physics_report.lines(files.summaries[0])]
+
+
+def cmd_physics_report(args: argparse.Namespace) -> int:
+    from ardoise.recordings import physics_report
+
+    files = physics_report.write(args.files, out_dir=args.out)
+    print(f"report      {files.json}\nfigure      {files.png}")
+    for s in files.summaries:
+        print(s["run"])
+        print("\n".join(physics_report.lines(s)))
+    return 0
 
 
 def cmd_report(args: argparse.Namespace) -> int:
@@ -151,6 +179,7 @@ def cmd_control(args: argparse.Namespace) -> int:
         tick=-1, sender="cli", agent=args.agent, rate=args.rate,
         paused=True if args.pause else (False if args.work else None),
         delta_pos=args.delta_pos, delta_or=args.delta_or,
+        guide=args.guide, guide_on=True if args.guide_on else (False if args.guide_off else None),
     )
     with Bus(BusConfig(mode="peer", connect=args.connect), args.run, "control-cli") as bus:
         pub = bus.publisher(keys.CONTROL_REQUEST)
@@ -201,6 +230,11 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--fov", type=float, default=30.0, metavar="DEG", help="field-of-view half angle for the visibility of the target (default: 30)")
     sp.set_defaults(func=cmd_report)
 
+    sp = sub.add_parser("physics-report", help="the physics mode's figures of recordings: guide axis errors, heights against obstacles, self-collision, feasibility")
+    sp.add_argument("files", nargs="+", help=".mcap recordings of physics runs (several: on the same axes, e.g. guide off and on)")
+    sp.add_argument("--out", default=None, metavar="DIR", help="where to write <stem>.physics.png and .json (default: beside the first recording)")
+    sp.set_defaults(func=cmd_physics_report)
+
     sp = sub.add_parser("replay", help="re-run a recording and verify it, or republish it")
     sp.add_argument("file")
     g = sp.add_mutually_exclusive_group(required=True)
@@ -221,6 +255,9 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--work", action="store_true")
     sp.add_argument("--delta-pos", type=float, default=None)
     sp.add_argument("--delta-or", type=float, default=None)
+    sp.add_argument("--guide", default=None, help="physics mode: the virtual guide to switch (with --guide-on or --guide-off)")
+    sp.add_argument("--guide-on", action="store_true")
+    sp.add_argument("--guide-off", action="store_true")
     sp.set_defaults(func=cmd_control)
 
     helps = {"panel": "the master agent panel: rates, pause/work and Δ of a live run (terminal UI)"}

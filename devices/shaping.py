@@ -129,7 +129,8 @@ class Action:
 
     kinds: ``pause`` / ``work`` (pause or resume ``agent``), ``rate`` (set the
     rate of ``agent`` to ``value`` > 0), ``delta_pos`` (Δ_pos = ``value`` [m]),
-    ``delta_or`` (Δ_or = ``value`` [rad]).
+    ``delta_or`` (Δ_or = ``value`` [rad]), ``guide_on`` / ``guide_off`` (switch the
+    physics mode's virtual guide named ``agent``).
     """
 
     kind: str
@@ -138,7 +139,8 @@ class Action:
 
 
 FORMS = {"pause": "pause:<agent>", "work": "work:<agent>", "rate": "rate:<agent>:<value>",
-         "delta_pos": "delta_pos:<value>", "delta_or": "delta_or:<value>"}
+         "delta_pos": "delta_pos:<value>", "delta_or": "delta_or:<value>",
+         "guide_on": "guide_on:<guide>", "guide_off": "guide_off:<guide>"}
 _AGENT = re.compile(r"[A-Za-z][A-Za-z0-9_-]*\Z")
 
 
@@ -151,8 +153,8 @@ def parse_action(button: int, text: str) -> Action:
     if kind not in FORMS:
         raise InvalidParameter(f"button {button}: unknown action {kind!r} in {text!r}; expected one of "
                                + ", ".join(FORMS.values()))
-    wants_agent = kind in ("pause", "work", "rate")
-    wants_value = kind != "pause" and kind != "work"
+    wants_agent = kind in ("pause", "work", "rate", "guide_on", "guide_off")
+    wants_value = kind in ("rate", "delta_pos", "delta_or")
     if len(args) != wants_agent + wants_value:
         raise InvalidParameter(f"button {button}: bad action {text!r}; expected {FORMS[kind]}")
     agent = args[0].strip() if wants_agent else None

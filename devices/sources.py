@@ -57,6 +57,8 @@ def button_actions(entry: DeviceEntry) -> Callable[[int], m.ControlRequest | Non
             kw = {"delta_pos": float(action.value)}
         elif action.kind == "delta_or":
             kw = {"delta_or": float(action.value)}
+        elif action.kind in ("guide_on", "guide_off"):
+            kw = {"guide": action.agent, "guide_on": action.kind == "guide_on"}
         return m.ControlRequest(tick=0, sender=entry.name, **kw)
 
     return on_press

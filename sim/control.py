@@ -140,6 +140,15 @@ class Target:
         object.__setattr__(self, "velocity", _frozen(self.velocity, (6,), "target velocity"))
 
     @classmethod
+    def trusted(cls, position: FloatArray, rotation: FloatArray | None, velocity: FloatArray) -> Target:
+        """A target from arrays the caller guarantees finite and of the right shapes (no checks, no copies)."""
+        t = object.__new__(cls)
+        object.__setattr__(t, "position", position)
+        object.__setattr__(t, "rotation", rotation)
+        object.__setattr__(t, "velocity", velocity)
+        return t
+
+    @classmethod
     def from_se3(cls, pose: pin.SE3, velocity: ArrayLike | None = None) -> Target:
         return cls(pose.translation, pose.rotation, np.zeros(6) if velocity is None else velocity)
 
@@ -199,6 +208,12 @@ class TaskController:
     def B_a(self) -> FloatArray:
         return self._B_a
 
+    @property
+    def data(self) -> pin.Data:
+        """The scratch data of the last :meth:`solve`: joint Jacobians and frame placements at its ``q``
+        (read it before the next solve)."""
+        return self._data
+
     def solve(
         self,
         q: ArrayLike,
@@ -225,9 +240,10 @@ class TaskController:
             e[:3] = target.position - pose.translation
             e[3:] = 0.0 if target.rotation is None else pin.log3(target.rotation @ pose.rotation.T)
             e.setflags(write=False)
-            errors.append(PointError(point.frame, e, float(np.linalg.norm(e[:3])), float(np.linalg.norm(e[3:]))))
+            errors.append(PointError(point.frame, e, math.sqrt(float(e[:3] @ e[:3])), math.sqrt(float(e[3:] @ e[3:]))))
             J = pin.getFrameJacobian(model, data, fid, LWA)
-            terms.append(PortTerm(point.frame, J, point.K @ e, point.B_c, target.velocity, 0.5 * float(e @ point.K @ e)))
+            Ke = point.K @ e
+            terms.append(PortTerm(point.frame, J, Ke, point.B_c, target.velocity, 0.5 * float(e @ Ke)))
         for guide in guides:
             t = guide.term(model, data)
             if t is not None:
@@ -236,10 +252,17 @@ class TaskController:
         rhs = np.zeros(model.nv) if tau is None else np.array(tau, dtype=float)
         if rhs.shape != (model.nv,):
             raise InvalidParameter(f"expected tau to have shape ({model.nv},) but got {rhs.shape}")
-        for t in terms:
-            JtB = t.jacobian.T @ t.damping
-            H += JtB @ t.jacobian
-            rhs += t.jacobian.T @ t.rhs
+        if terms:  # Σ JᵀBJ and Σ Jᵀ rhs as one product of the stacked Jacobians and a block-diagonal B
+            k = len(terms)
+            Js = np.empty((6 * k, model.nv))
+            Bs = np.zeros((6 * k, 6 * k))
+            r = np.empty(6 * k)
+            for i, t in enumerate(terms):
+                Js[6 * i : 6 * i + 6] = t.jacobian
+                Bs[6 * i : 6 * i + 6, 6 * i : 6 * i + 6] = t.damping
+                r[6 * i : 6 * i + 6] = t.rhs
+            H += Js.T @ (Bs @ Js)
+            rhs += Js.T @ r
         self._check_condition(H)
         v = np.linalg.solve(H, rhs)
         return ControlSolution(v, tuple(errors), H, tuple(terms))

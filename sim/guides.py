@@ -70,16 +70,21 @@ def _positive(name: str, *values: float) -> None:
             raise InvalidParameter(f"{name} must be finite and >= 0, got {v}")
 
 
+def cross(a: FloatArray, b: FloatArray) -> FloatArray:
+    """``a × b`` for two (3,) vectors (numpy's ``cross`` is ten times slower on one pair)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
 def align(w: FloatArray, d: FloatArray) -> FloatArray:
     """The rotation vector θn [rad] of the smallest rotation taking unit ``w`` onto unit ``d``."""
-    s = np.cross(w, d)
+    s = cross(w, d)
     sn, c = float(np.linalg.norm(s)), float(w @ d)
     theta = math.atan2(sn, c)
     if sn > 1e-12:
         return (theta / sn) * s
     if c > 0.0:
         return np.zeros(3)
-    perp = np.cross(w, np.eye(3)[int(np.argmin(np.abs(w)))])  # antiparallel: any perpendicular axis, fixed
+    perp = cross(w, np.eye(3)[int(np.argmin(np.abs(w)))])  # antiparallel: any perpendicular axis, fixed
     return math.pi * perp / np.linalg.norm(perp)
 
 
@@ -170,7 +175,7 @@ class OrientationGuide:
         e = align(pose.rotation @ self.lamp_axis, d)
         tau = self.stiffness * e
         G = np.hstack([pin.skew(d) / r, np.eye(3)])  # lamp angular velocity relative to the rod
-        wrench = np.concatenate([np.cross(tau, d) / r, tau])
+        wrench = np.concatenate([cross(tau, d) / r, tau])
         J = pin.getFrameJacobian(model, data, fid, LWA)
         stored = 0.5 * self.stiffness * float(e @ e)
         return PortTerm(f"orientation guide on {self.frame}", J, wrench, self.damping * G.T @ G, np.zeros(6), stored)

@@ -23,7 +23,7 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import msgspec
 
@@ -31,8 +31,11 @@ from ardoise.bus import codec, keys
 from ardoise.bus import messages as m
 from ardoise.bus.blackboard import Bus, Store
 from ardoise.bus.tick import Barrier, ReplaySchedule, apply_request, combine, due_agents
-from ardoise.errors import DecodeError
+from ardoise.errors import ArdoiseError, DecodeError
 from ardoise.sim.world import World
+
+if TYPE_CHECKING:
+    from ardoise.sim.fmu_plant import Plant
 
 log = logging.getLogger(__name__)
 
@@ -53,6 +56,7 @@ class MasterConfig:
     recorder: bool = False
     window: int = 64  # lockstep: ticks the recorder may lag before the master waits
     stop_on_goal: bool = True
+    guides: dict[str, bool] = field(default_factory=dict)  # physics mode: virtual guides, on at the start or not
 
     @property
     def dt_ns(self) -> int:
@@ -67,8 +71,11 @@ class Master:
         world: World,
         schedule: ReplaySchedule | None = None,
         clock: Callable[[], float] = time.monotonic,
+        plant: Plant | None = None,
     ) -> None:
         self.bus, self.config, self.world, self.schedule = bus, config, world, schedule
+        self.plant = plant  # FMUs: sent their step when a tick opens, collected when it closes (sim/fmu_plant.py)
+        self._plant_out: list[m.FmuOutputs] = list(plant.initial) if plant is not None else []
         self.clock = clock
         self.store = Store(bus)
         self.order = [a[0] for a in config.agents]
@@ -77,6 +84,7 @@ class Master:
             delta_pos=config.delta_pos,
             delta_or=config.delta_or,
             agents={name: m.AgentControl(rate=rate, paused=paused) for name, rate, paused in config.agents},
+            guides=dict(config.guides),
         )
         self.versions: dict[str, int] = {}
         self._versions_cache: dict[str, int] | None = None
@@ -233,7 +241,7 @@ class Master:
             if refused:
                 self._reject(keys.CONTROL_REQUEST.name, req.sender, "a valid control request", refused)
         if control is not self.control or t == 0:
-            self.control = m.ControlState(tick=t, delta_pos=control.delta_pos, delta_or=control.delta_or, agents=control.agents)
+            self.control = m.ControlState(tick=t, delta_pos=control.delta_pos, delta_or=control.delta_or, agents=control.agents, guides=control.guides)
             self._publish(keys.CONTROL, self.control)
 
     # -- one tick: open it, then close it ---------------------------------------------------------
@@ -249,6 +257,9 @@ class Master:
         for agent in sorted(self._memos):  # agents' own state, as of the step that applied it
             self._publish(keys.AGENT_MEMO(agent), m.AgentMemo(tick=t, agent=agent, values=self._memos[agent]))
         self._memos = {}
+        for out in self._plant_out:  # the FMUs' outputs after the step to t (tick 0: after their initialisation)
+            self._publish(keys.PLANT(out.fmu), out)
+        self._plant_out = []
         if self.world.version != self._world_version:
             self._world_version = self.world.version
             self._publish(keys.POSES, self.world.poses(t))
@@ -256,11 +267,15 @@ class Master:
             if joints is not None:
                 self._publish(keys.JOINTS, joints)
             self._publish(keys.COLLISION, self.world.collision_status(t))
+            for key, msg in getattr(self.world, "extra_state", lambda _t: ())(t):  # physics mode: world/physics, world/feasibility
+                self._publish(key, msg)
             self._reached = self.world.reached()
         finished = t >= self._last_tick or self._stop.is_set() or (
             self.schedule is None and cfg.stop_on_goal and self._reached
         )
         self._due = [] if finished else due_agents(t, self.order, self.control)
+        if self.plant is not None and not finished:
+            self._plant_call(t, lambda: self.plant.send(t, self.store.latest))  # on the state of tick t, all published
         tick = m.Tick(
             tick=t, sim_time_ns=t * cfg.dt_ns, due=self._due, versions=self._sorted_versions(),
             applied=self._applied, late=self._late, stop=finished,
@@ -274,10 +289,31 @@ class Master:
         self.bus.put(keys.LEDGER, m.Ledger(tick=t, contributions=[msgspec.Raw(p) for _c, p in got]), express=True)
         contributions = [c for c, _p in got]
         self.world.apply(combine(contributions, self.control))
+        advance = getattr(self.world, "advance", None)  # physics mode: the tick's physics steps (sim/physics_world.py)
+        if advance is not None:
+            try:
+                advance(t, self.control, self.store.latest)
+            except ArdoiseError as exc:
+                log.error("physics step from tick %d failed: %s", t, exc)
+                self.stop(f"physics step from tick {t} failed: {exc}")
         for c in contributions:
             if c.memo:
                 self._memos[c.agent] = c.memo
+        if self.plant is not None and self.plant.pending == t:
+            self._plant_out = self._plant_call(t, lambda: self.plant.collect(t)) or []
         self._applied, self._late = [m.Applied(c.agent, c.tick) for c in contributions], late
+
+    def _plant_call(self, t: int, call: Callable[[], list[m.FmuOutputs] | None]) -> list[m.FmuOutputs] | None:
+        """A step of the FMUs (from t to t + 1); a failure is recorded and ends the run at the next tick."""
+        from ardoise.sim.fmu_plant import FmuFailure
+
+        try:
+            return call()
+        except FmuFailure as exc:
+            log.error("%s", exc)
+            self.bus.put(keys.FMU_ERROR(exc.fmu), m.FmuError(tick=t, fmu=exc.fmu, cause=exc.cause))
+            self.stop(str(exc))
+            return None
 
     def _sorted_versions(self) -> dict[str, int]:
         """The versions, sorted by key (so their order never depends on publication order)."""

@@ -6,6 +6,7 @@ import json
 import logging
 import sys
 import time
+from typing import TYPE_CHECKING
 
 from ardoise.bus import codec, keys, process
 from ardoise.bus import launch as launchfile
@@ -16,6 +17,10 @@ from ardoise.errors import ArdoiseError
 from ardoise.sim.master import Master, MasterConfig
 from ardoise.sim.scene import load_scene
 from ardoise.sim.world import World
+
+if TYPE_CHECKING:
+    from ardoise.bus import messages as m
+    from ardoise.sim.fmu_plant import Plant
 
 log = logging.getLogger("ardoise.sim")
 
@@ -36,7 +41,17 @@ def master_config(launch: launchfile.Launch) -> MasterConfig:
         devices=[(d.name, launchfile.device_lockstep(s, d)) for d in s.devices],
         recorder=s.record.enabled,
         stop_on_goal=s.stop_on_goal,
+        guides={g.name: g.enabled for g in s.physics.guides} if s.physics is not None else {},
     )
+
+
+def world_of(launch: launchfile.Launch, scene: m.Scene) -> World:
+    """The world the master steps: the physical manikin when the launch file has a ``physics:`` section."""
+    if launch.spec.physics is not None:
+        from ardoise.sim.physics_world import PhysicsWorld
+
+        return PhysicsWorld(scene, launch.spec.physics, launch.spec.tick_hz)  # type: ignore[return-value]
+    return World(scene)
 
 
 def run(bus_config: BusConfig, launch: launchfile.Launch, schedule: ReplaySchedule | None = None) -> int:
@@ -50,8 +65,31 @@ def run(bus_config: BusConfig, launch: launchfile.Launch, schedule: ReplaySchedu
         except ArdoiseError as exc:
             log.error("%s", exc)
             return 2
+    try:
+        world = world_of(launch, scene)
+    except ArdoiseError as exc:
+        log.error("%s", exc)
+        return 2
+    plant = None
+    if launch.spec.fmus:  # one worker process per FMU, opened before the run starts
+        from ardoise.sim.fmu_plant import FmuFailure, Plant
+
+        try:
+            plant = Plant(launch.spec.fmus, launch.spec.tick_hz, launch.run_id)
+            plant.start()
+        except FmuFailure as exc:
+            log.error("%s", exc)
+            return 2
+    try:
+        return _run(bus_config, launch, cfg, scene, schedule, plant, world)
+    finally:
+        if plant is not None:
+            plant.close()
+
+
+def _run(bus_config: BusConfig, launch: launchfile.Launch, cfg: MasterConfig, scene: m.Scene, schedule: ReplaySchedule | None, plant: Plant | None, world: World | None = None) -> int:
     with Bus(bus_config, launch.run_id, "sim") as bus:
-        master = Master(bus, cfg, World(scene), schedule)
+        master = Master(bus, cfg, world if world is not None else World(scene), schedule, plant=plant)
         process.on_signals(lambda: master.stop("stopped by signal"))
         wait_for = [a.name for a in launch.spec.agents]
         if schedule is None:

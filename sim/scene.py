@@ -219,8 +219,14 @@ class _Checker:
         if isinstance(spec, ArticulatedSpec):
             from ardoise.sim.models import MODELS
 
+            from ardoise.sim.humanoid import PHYSICAL_MODELS
+
+            if spec.model in PHYSICAL_MODELS:  # the physics mode's manikin (its posture is the launch file's physics.posture)
+                if spec.posture_deg:
+                    raise self.error(path + ("posture_deg",), f"model `{spec.model}` is the physics mode's manikin: give its start posture in the launch file's physics.posture")
+                return Articulated(model=spec.model)
             if spec.model not in MODELS:
-                raise self.error(path + ("model",), f"expected one of {', '.join(MODELS)}, got {spec.model!r}")
+                raise self.error(path + ("model",), f"expected one of {', '.join(MODELS + PHYSICAL_MODELS)}, got {spec.model!r}")
             limits = spec.head_limits_deg
             if limits is not None:
                 if not spec.model.startswith("manikin"):
@@ -315,8 +321,11 @@ class _Checker:
         if spec.frame:
             if not articulated:
                 raise self.error(("target", "frame"), f"a goal frame needs an articulated leader; `{leader.name}` is rigid")
+            from ardoise.sim.humanoid import PHYSICAL_MODELS
             from ardoise.sim.models import build
 
+            if leader.shape.model in PHYSICAL_MODELS:
+                return  # its frames include the launch file's tools: the physics world checks the name
             frames = build(leader.shape.model).frames
             if spec.frame not in frames:
                 raise self.error(("target", "frame"), f"model `{leader.shape.model}` has no frame `{spec.frame}`; e.g. {', '.join(sorted(set(frames))[:12])}")

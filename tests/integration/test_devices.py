@@ -95,7 +95,7 @@ def test_spacemouse_session_through_spacenavd_is_recorded_and_replays(tmp_path: 
     states = [json.loads(x.payload) for x in r.topic("control/state")]
     assert states[-1]["agents"]["operator"]["paused"] is True
     requests = [json.loads(x.payload) for x in r.topic("control/request")]
-    assert requests == [{"schema": "ControlRequest/1", "sender": "spacemouse", "agent": "operator", "rate": None, "paused": True, "delta_pos": None, "delta_or": None, "tick": requests[0]["tick"]}]
+    assert requests == [{"schema": "ControlRequest/1", "sender": "spacemouse", "agent": "operator", "rate": None, "paused": True, "delta_pos": None, "delta_or": None, "guide": None, "guide_on": None, "tick": requests[0]["tick"]}]
     moves = [json.loads(x.payload) for x in r.topic("agent/operator/contribution") if json.loads(x.payload)["deltas"]]
     assert moves, "the operator never moved the body"
     latencies = [json.loads(x.payload)["latency_ns"] for x in r.topic("diag/latency/spacemouse")]

@@ -140,6 +140,8 @@ STRATEGIES: dict[type, st.SearchStrategy] = {
     m.Drops: st.builds(m.Drops, tick=ticks, by_key=st.dictionaries(names, ints, max_size=3)),
     m.Latency: st.builds(m.Latency, tick=ticks, device=names, seq=ints, latency_ns=ints, skipped=st.integers(0, 1000)),
     m.LogLine: st.builds(m.LogLine, tick=ticks, process=names, level=names, text=st.text(max_size=40)),
+    m.FmuOutputs: st.builds(m.FmuOutputs, tick=ticks, fmu=names, values=st.dictionaries(names, finite, max_size=3)),
+    m.FmuError: st.builds(m.FmuError, tick=ticks, fmu=names, cause=st.text(max_size=40)),
 }
 
 TAGGED = sorted(

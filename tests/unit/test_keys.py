@@ -140,10 +140,10 @@ def test_liveliness_keys() -> None:
 
 
 def test_blackboard_keys_are_the_shared_state() -> None:
-    """The blackboard is the world, the control state, the latched inputs and the agents' memos, nothing else."""
+    """The blackboard is the world, the control state, the latched inputs, the agents' memos and the FMUs' outputs, nothing else."""
     shared = {k.name for k in keys.KEYS if k.blackboard} | {f.pattern for f in keys.FAMILIES if f.blackboard}
     assert {"world/scene", "world/poses", "world/collision", "control/state", "input/{}"} <= shared
-    assert all(name.startswith(("world/", "input/")) or name in ("control/state", "agent/{}/memo") for name in shared)
+    assert all(name.startswith(("world/", "input/")) or name in ("control/state", "agent/{}/memo", "plant/{}") for name in shared)
 
 
 def test_diagnostics_are_not_deterministic() -> None:

@@ -124,7 +124,8 @@ def test_action_fires_on_press_only() -> None:
 
 @pytest.mark.parametrize(("mapping", "message"), [
     ({2: "jump:operator"}, "button 2: unknown action 'jump' in 'jump:operator'; expected one of "
-                           "pause:<agent>, work:<agent>, rate:<agent>:<value>, delta_pos:<value>, delta_or:<value>"),
+                           "pause:<agent>, work:<agent>, rate:<agent>:<value>, delta_pos:<value>, delta_or:<value>, "
+                           "guide_on:<guide>, guide_off:<guide>"),
     ({2: "rate:attraction"}, "button 2: bad action 'rate:attraction'; expected rate:<agent>:<value>"),
     ({0: "pause:"}, "button 0: bad agent name '' in 'pause:'; expected a letter then letters, digits, '_' or '-'"),
     ({0: "pause:operator:1"}, "button 0: bad action 'pause:operator:1'; expected pause:<agent>"),

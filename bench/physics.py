@@ -1,0 +1,151 @@
+"""The physics mode's step time and guided-drill accuracy, side by side with their targets.
+
+* **step time**: one physics step of the 42-DOF manikin (control of six points by
+  equation 6, the contacts of its skin with the scene and itself, the LCP of the
+  unilateral constraints with the joint limits, integration on the Lie group), split
+  into its parts, median and p95, in the configurations of the scenarios with their
+  contacts active: the hand pressed on the table (Vicon reach), the two hands pressed
+  together, the guided drill; and the 34-DOF sample humanoid for comparison. Target: at
+  most 1 ms median (1 kHz, the rate haptic devices need).
+* **drill axis**: the RMS angle between the drill's axis and the hole's, after the first
+  0.5 s, for the noisy drilling gesture (±5° hand wobble), guide off and on. Target: at
+  most 0.5° with the guide.
+
+The sim's FMU step overhead is ``bench/fmu.py``. Run: ``python bench/physics.py`` (``--quick``:
+fewer ticks). The machine is shared: figures vary from run to run; compare within a run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import time
+from pathlib import Path
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # small matrices: threads only add wake-ups
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from ardoise.bus import codec, keys  # noqa: E402
+from ardoise.bus import launch as launchfile  # noqa: E402
+from ardoise.bus import messages as m  # noqa: E402
+from ardoise.devices.sources import source_for  # noqa: E402
+from ardoise.sim.physics_world import PhysicsWorld  # noqa: E402
+from ardoise.sim.scene import load_scene  # noqa: E402
+
+STEP_TARGET_MS = 1.0
+DRILL_TARGET_DEG = 0.5
+
+
+def scenario(name: str, **changes: object) -> tuple[PhysicsWorld, launchfile.Launch]:
+    launch = launchfile.load(ROOT / "scenarios" / name / "launch.yaml")
+    spec = launch.spec.physics
+    if changes:
+        import msgspec
+
+        spec = msgspec.structs.replace(spec, **changes)
+    return PhysicsWorld(load_scene(launch.spec.scene), spec, launch.spec.tick_hz), launch
+
+
+def play(name: str, ticks: int, timed_from: int = 0, **changes: object) -> tuple[list, list, PhysicsWorld]:
+    """Run a scenario's world on its own mocap file; returns (physics states, step timings from tick ``timed_from``, world)."""
+    w, launch = scenario(name, **changes)
+    entry = next(d for d in launch.spec.devices if d.name == launch.spec.physics.device)
+    player = source_for(entry)
+    key = keys.MOCAP_INPUT(entry.name).name
+    guides = {g.name: g.enabled for g in launch.spec.physics.guides}
+    control = m.ControlState(tick=0, delta_pos=0.01, delta_or=0.02, agents={}, guides=guides)
+    timings: list = []
+    step = w.engine.step
+
+    def timed(*a, **k):  # type: ignore[no-untyped-def]
+        r = step(*a, **k)
+        if tick_now[0] >= timed_from:
+            timings.append((r.timings, len(r.contacts), len(r.self_contacts), r.constrained.rows))
+        return r
+
+    w.engine.step = timed  # type: ignore[method-assign]
+    tick_now = [0]
+    states, payload = [], None
+    for t in range(ticks):
+        tick_now[0] = t
+        if t > 0:
+            payload = codec.encode(m.MocapInput(tick=t, frame=player.for_tick(entry.name, t - 1, 0)))
+        w.advance(t, control, lambda k, p=payload: p if k == key else None)
+        states.append(w.physics_state(t + 1))
+    return states, timings, w
+
+
+def split(timings: list) -> dict:
+    t = np.array([[x.control_s, x.contacts_s, x.constraints_s, x.integration_s, x.total_s] for x, *_ in timings]) * 1e3
+    rows = np.array([[c, s, r] for _x, c, s, r in timings])
+    out = {}
+    for i, part in enumerate(("control", "contacts", "constraints", "integration", "total")):
+        out[part] = {"median_ms": float(np.median(t[:, i])), "p95_ms": float(np.percentile(t[:, i], 95))}
+    out["contacts"]["rows"] = float(np.median(rows[:, 0]))
+    out["contacts"]["self_rows"] = float(np.median(rows[:, 1]))
+    out["constraints"]["lcp_rows"] = float(np.median(rows[:, 2]))
+    out["steps"] = len(timings)
+    return out
+
+
+def rms_deg(states: list, guide: str, settle: int = 50) -> float:
+    err = np.array([next(g.axis_error_rad for g in s.guides if g.name == guide) for s in states])[settle:]
+    return math.degrees(math.sqrt(float(np.mean(err**2))))
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--quick", action="store_true", help="fewer ticks (a smoke run)")
+    p.add_argument("--json", default=None, help="also write the figures to this JSON file")
+    args = p.parse_args(argv)
+    scale = 0.4 if args.quick else 1.0
+    n = lambda ticks: max(60, int(ticks * scale))  # noqa: E731
+    figures: dict = {"steps": {}, "drill": {}}
+    print("physics step of the manikin (control + contacts + LCP with joint limits + integration), 1 kHz steps")
+    window = 40 if args.quick else 100  # ticks timed, each of 10 steps
+    cases = [  # (label, scenario, first tick timed): where the contacts are active
+        ("table: hand pressed on the table (Vicon reach)", "table", 150),
+        ("self_collision: hands pressed together, then into the chest", "self_collision", 200),
+        ("drilling: guided drill, lamp, wall", "drilling", 100),
+    ]
+    for label, name, start in cases:
+        t0 = time.perf_counter()
+        _states, timings, w = play(name, start + window, start)
+        figures["steps"][name] = split(timings) | {"nv": w.engine.model.nv, "wall_s": time.perf_counter() - t0}
+        print(f"  {label}  [nv = {w.engine.model.nv}, {len(timings)} steps timed]")
+    print()
+    header = f"  {'configuration':<16} {'rows (env/self/LCP)':>20} {'control':>9} {'contacts':>9} {'LCP':>9} {'integr.':>9} {'total med':>10} {'total p95':>10}  target"
+    print(header)
+    for name, s in figures["steps"].items():
+        rows = f"{s['contacts']['rows']:.0f}/{s['contacts']['self_rows']:.0f}/{s['constraints']['lcp_rows']:.0f}"
+        parts = " ".join(f"{s[k]['median_ms']:9.3f}" for k in ("control", "contacts", "constraints", "integration"))
+        ok = "ok" if s["total"]["median_ms"] <= STEP_TARGET_MS else "OVER"
+        print(f"  {name:<16} {rows:>20} {parts} {s['total']['median_ms']:10.3f} {s['total']['p95_ms']:10.3f}  ≤ {STEP_TARGET_MS} ms median: {ok}")
+    print("  (milliseconds per step, medians of each part; rows: contact rows with the scene, self-contact rows, rows of the LCP)")
+
+    print("\nguided drill: drill axis vs the hole's axis, RMS after 0.5 s, noisy gesture (±5° wobble, ±5 mm shake)")
+    ticks = n(600)
+    on, _t, _w = play("drilling", ticks)
+    off, _t, _w = play("drilling_free", ticks)
+    figures["drill"] = {"ticks": ticks, "guide_on_rms_deg": rms_deg(on, "drill_axis"), "guide_off_rms_deg": rms_deg(off, "drill_axis"),
+                        "lamp_on_rms_deg": rms_deg(on, "lamp_spot"), "lamp_off_rms_deg": rms_deg(off, "lamp_spot")}
+    d = figures["drill"]
+    print(f"  {'':16} {'guide off':>10} {'guide on':>10}  target")
+    ok = "ok" if d["guide_on_rms_deg"] <= DRILL_TARGET_DEG else "OVER"
+    print(f"  {'drill axis [°]':16} {d['guide_off_rms_deg']:10.3f} {d['guide_on_rms_deg']:10.3f}  ≤ {DRILL_TARGET_DEG}° RMS guided: {ok}")
+    print(f"  {'lamp to spot [°]':16} {d['lamp_off_rms_deg']:10.3f} {d['lamp_on_rms_deg']:10.3f}")
+    print(f"  ({ticks} ticks of 10 ms; the sim's FMU step overhead: bench/fmu.py)")
+    if args.json:
+        Path(args.json).write_text(json.dumps(figures, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,11 @@
+# Vicon.c3d (ezc3d sample, ../shared/data/mocap): subject Daphnee reaches for a box, lifts it
+# and puts her hand back. Positions are Z-up millimetres (read_c3d gives metres). The scene
+# turns her reach upward into the manikin's reach downward onto the table: axes rotate the
+# actor 180° about y (a rotation, det = +1): her up is the manikin's down, her backward its forward.
+kind: markers
+scale: 1.0
+offset: [0, 0, 0]        # [m]
+axes: [-x, y, -z]
+control_points:
+  right_wrist: {markers: ["Daphnee:STYLr", "Daphnee:STYLu"]}
+  pelvis: {markers: ["Daphnee:ASISr", "Daphnee:ASISl", "Daphnee:PSISr", "Daphnee:PSISl"]}
