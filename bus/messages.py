@@ -115,13 +115,35 @@ class Target(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
             _finite("tolerance_rad (None ignores orientation)", (self.tolerance_rad,))
 
 
+class Guide(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    """A passive virtual guide of the physics mode (a mechanical analogy, ``sim/guides.py``):
+    ``prismatic`` leaves ``frame`` (a tool) one degree of freedom along ``axis`` through
+    ``origin``; ``orientation`` points the tool's ``lamp_axis`` at ``spot`` and leaves its
+    translations free. Gains: [N/m, N·m/rad] and [N·s/m, N·m·s/rad]."""
+
+    name: str
+    kind: Literal["prismatic", "orientation"]
+    frame: str
+    enabled: bool = True
+    axis: Vec3 | None = None
+    origin: Vec3 | None = None
+    orientation: Literal["free", "start"] = "free"
+    tool_axis: Vec3 = (0.0, 0.0, 1.0)
+    spot: Vec3 | None = None
+    lamp_axis: Vec3 = (0.0, 0.0, 1.0)
+    stiffness: float | list[float] = msgspec.field(default_factory=lambda: [2000.0, 200.0])
+    damping: float | list[float] = msgspec.field(default_factory=lambda: [200.0, 20.0])
+
+
 class Scene(Message, frozen=True, tag="Scene/2"):
-    """The static description of the world: bodies, the leading body, the target."""
+    """The static description of the world: bodies, the leading body, the target, and the
+    virtual guides declared in it (physics mode)."""
 
     name: str
     leader: str
     bodies: list[Body]
     target: Target
+    guides: list[Guide] = []
 
 
 class Poses(Message, frozen=True, tag="Poses/1"):

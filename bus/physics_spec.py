@@ -18,7 +18,8 @@ physics:
     - {frame: drill, point: right_hand, K: [100, 10], B_c: [10, 1]}        # K [N/m, N·m/rad], B_c [N·s/m, N·m·s/rad]
     - {frame: pelvis, point: pelvis, K: [1000, 100], B_c: [100, 10], orientation: hold}
     - {frame: left_foot, K: [1000, 100]}                                     # no point: held at its start pose
-  guides:                    # passive virtual guides, switchable at run time (control request, device button)
+  guides_enabled: {drill_axis: false}   # the scene's guides (scene.yaml `guides:`) that start off
+  guides:                    # more passive virtual guides, switchable at run time (control request, device button)
     - {name: drill_axis, kind: prismatic, frame: drill, axis: [1, 0, 0], stiffness: [2000, 200], damping: [200, 20]}
     - {name: lamp, kind: orientation, frame: lamp, spot: [0.9, 0.0, 1.1]}
   contacts: {obstacles: [table, floor], margin_m: 0.0, activation_m: 0.02, self_collision: [[left_hand, right_hand]]}
@@ -110,7 +111,8 @@ class PhysicsEntry(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     scale: float = 1.0
     posture: dict[str, float] = {}  # [deg]
     tools: list[ToolEntry] = []
-    guides: list[GuideEntry] = []
+    guides: list[GuideEntry] = []  # more guides (the scene's come first)
+    guides_enabled: dict[str, bool] = {}  # which guides start on, by name (default: each guide's `enabled`)
     contacts: ContactsEntry = ContactsEntry()
     feasibility: FeasibilityEntry = FeasibilityEntry()
 
@@ -172,23 +174,7 @@ def check(physics: PhysicsEntry, tick_hz: float, devices: list, err: ErrorAt) ->
         tools[t.name] = i
         if not (t.length_m >= 0.0 and t.radius_m > 0.0):
             raise err(at + ("tools", i, "length_m"), f"expected length_m >= 0 and radius_m > 0 [m], got {t.length_m}, {t.radius_m}")
-    guides: dict[str, int] = {}
-    for i, g in enumerate(physics.guides):
-        path = at + ("guides", i)
-        if g.name in guides:
-            raise err(path + ("name",), f"duplicate guide {g.name!r} (first at guides[{guides[g.name]}])")
-        guides[g.name] = i
-        if g.kind == "prismatic":
-            if g.axis is None:
-                raise err(path + ("axis",), "a prismatic guide needs its axis (world)")
-            _gain(g.stiffness, path + ("stiffness",), err, 2)
-            _gain(g.damping, path + ("damping",), err, 2)
-        else:
-            if g.spot is None:
-                raise err(path + ("spot",), "an orientation guide needs the spot its lamp aims at (world) [m]")
-            for field in ("stiffness", "damping"):
-                if not isinstance(getattr(g, field), (int, float)):
-                    raise err(path + (field,), f"an orientation guide's {field} is one number, got {getattr(g, field)}")
+    check_guides(physics.guides, at + ("guides",), err)
     c = physics.contacts
     if not (c.margin_m >= 0.0):
         raise err(at + ("contacts", "margin_m"), f"expected a clearance >= 0 [m], got {c.margin_m}")
@@ -202,6 +188,27 @@ def check(physics: PhysicsEntry, tick_hz: float, devices: list, err: ErrorAt) ->
     if f.tolerance_deg is not None and not f.tolerance_deg > 0.0:  # none or .inf: position only
         raise err(at + ("feasibility", "tolerance_deg"), f"expected a tolerance [deg] > 0 (none: position only), got {f.tolerance_deg}")
     positive(("feasibility", "horizon_s"), f.horizon_s, "a horizon [s]")
+
+
+def check_guides(guides: list[GuideEntry], at: tuple, err: ErrorAt) -> None:
+    """Names unique, and each guide's kind has what it needs (the scene's or the launch file's)."""
+    seen: dict[str, int] = {}
+    for i, g in enumerate(guides):
+        path = at + (i,)
+        if g.name in seen:
+            raise err(path + ("name",), f"duplicate guide {g.name!r} (first at guides[{seen[g.name]}])")
+        seen[g.name] = i
+        if g.kind == "prismatic":
+            if g.axis is None:
+                raise err(path + ("axis",), "a prismatic guide needs its axis (world)")
+            _gain(g.stiffness, path + ("stiffness",), err, 2)
+            _gain(g.damping, path + ("damping",), err, 2)
+        else:
+            if g.spot is None:
+                raise err(path + ("spot",), "an orientation guide needs the spot its lamp aims at (world) [m]")
+            for field in ("stiffness", "damping"):
+                if not isinstance(getattr(g, field), (int, float)):
+                    raise err(path + (field,), f"an orientation guide's {field} is one number, got {getattr(g, field)}")
 
 
 def _gain(value: Gain, path: tuple, err: ErrorAt, full: int) -> None:

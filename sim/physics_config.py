@@ -120,15 +120,15 @@ def damping_of(h: Humanoid, physics: PhysicsEntry) -> np.ndarray:
     return b
 
 
-def guide_of(g: GuideEntry, h: Humanoid, start: dict[str, pin.SE3]) -> Guide:
+def guide_of(g: GuideEntry | m.Guide, h: Humanoid, start: dict[str, pin.SE3], enabled: bool) -> Guide:
     frame = h.frame(g.frame)
     M0 = start[frame]
     if g.kind == "prismatic":
         k, b = _pair(g.stiffness), _pair(g.damping)
         origin = M0.translation if g.origin is None else np.array(g.origin, dtype=float)
         orientation = M0.rotation if g.orientation == "start" else None
-        return PrismaticGuide(frame, origin, np.array(g.axis, dtype=float), orientation, np.array(g.tool_axis, dtype=float), k, b, g.enabled)
-    return OrientationGuide(frame, np.array(g.spot, dtype=float), np.array(g.lamp_axis, dtype=float), float(g.stiffness), float(g.damping), g.enabled)  # type: ignore[arg-type]
+        return PrismaticGuide(frame, origin, np.array(g.axis, dtype=float), orientation, np.array(g.tool_axis, dtype=float), k, b, enabled)
+    return OrientationGuide(frame, np.array(g.spot, dtype=float), np.array(g.lamp_axis, dtype=float), float(g.stiffness), float(g.damping), enabled)  # type: ignore[arg-type]
 
 
 def _pair(x: float | list[float]) -> tuple[float, float]:
@@ -189,7 +189,18 @@ def setup(physics: PhysicsEntry, scene: m.Scene, tick_hz: float) -> Setup:
         h, damping_of(h, physics), points, physics.dt_s, order=physics.order, scheme=physics.scheme,
         obstacles=obstacles, self_pairs=pairs, margin_m=c.margin_m, activation_m=c.activation_m, gravity=physics.gravity,
     )
-    guides = {g.name: guide_of(g, h, start) for g in physics.guides}
+    declared = list(scene.guides) + list(physics.guides)  # the scene's, then the launch file's
+    names = [g.name for g in declared]
+    for i, g in enumerate(declared):
+        where = ("scene", "guides", i) if i < len(scene.guides) else ("physics", "guides", i - len(scene.guides))
+        if names.index(g.name) != i:
+            raise err(where + ("name",), f"guide {g.name!r} is declared twice (in the scene and the launch file)")
+        if h.frame(g.frame) not in {f.name for f in h.model.frames}:
+            raise err(where + ("frame",), f"no frame {g.frame!r} on {body.shape.model}; tools: {', '.join(t.name for t in physics.tools) or 'none'}")  # type: ignore[union-attr]
+    unknown = sorted(set(physics.guides_enabled) - set(names))
+    if unknown:
+        raise err(("physics", "guides_enabled"), f"no guide {', '.join(map(repr, unknown))}; guides: {', '.join(names) or 'none'}")
+    guides = {g.name: guide_of(g, h, start, physics.guides_enabled.get(g.name, g.enabled)) for g in declared}
     f = physics.feasibility
     check = FeasibilityCheck(f.tolerance_m, math.radians(f.tolerance_deg) if f.tolerance_deg is not None and math.isfinite(f.tolerance_deg) else math.inf, f.horizon_s)
     return Setup(body.name, h, engine, q0, tuple(bindings), guides, check, substeps(physics, tick_hz), 1.0 / tick_hz,

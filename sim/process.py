@@ -41,7 +41,6 @@ def master_config(launch: launchfile.Launch) -> MasterConfig:
         devices=[(d.name, launchfile.device_lockstep(s, d)) for d in s.devices],
         recorder=s.record.enabled,
         stop_on_goal=s.stop_on_goal,
-        guides={g.name: g.enabled for g in s.physics.guides} if s.physics is not None else {},
     )
 
 
@@ -70,6 +69,9 @@ def run(bus_config: BusConfig, launch: launchfile.Launch, schedule: ReplaySchedu
     except ArdoiseError as exc:
         log.error("%s", exc)
         return 2
+    setup = getattr(world, "setup", None)  # physics mode: the guides (the scene's and the launch file's), on or off at the start
+    if setup is not None:
+        cfg.guides = {name: g.enabled for name, g in setup.guides.items()}
     plant = None
     if launch.spec.fmus:  # one worker process per FMU, opened before the run starts
         from ardoise.sim.fmu_plant import FmuFailure, Plant

@@ -41,7 +41,8 @@ import msgspec
 import numpy as np
 import trimesh
 
-from ardoise.bus.messages import Articulated, Body, Box, Cylinder, Mesh, Pose, Scene, Shape, Sphere, Target
+from ardoise.bus.messages import Articulated, Body, Box, Cylinder, Guide, Mesh, Pose, Scene, Shape, Sphere, Target
+from ardoise.bus.physics_spec import GuideEntry, check_guides
 from ardoise.bus.specfile import load, spec_error
 from ardoise.errors import SpecError
 from ardoise.sim.rotations import rpy_to_quat
@@ -109,6 +110,7 @@ class SceneSpec(_Spec, frozen=True):
     bodies: list[BodySpec]
     target: TargetSpec
     start_jitter: StartJitter = NO_JITTER
+    guides: list[GuideEntry] = []  # passive virtual guides (physics mode), see bus/physics_spec.py
 
 
 class SceneFile(NamedTuple):
@@ -312,7 +314,9 @@ class _Checker:
         leader = spec.bodies[first[spec.leader]]
         self.start_jitter(spec.start_jitter, isinstance(leader.shape, ArticulatedSpec), spec.leader)
         self.goal(spec.target, leader)
-        return Scene(tick=0, name=spec.name, leader=spec.leader, bodies=bodies, target=self.target(spec.target))
+        check_guides(spec.guides, ("guides",), self.error)
+        guides = [Guide(**msgspec.structs.asdict(g)) for g in spec.guides]
+        return Scene(tick=0, name=spec.name, leader=spec.leader, bodies=bodies, target=self.target(spec.target), guides=guides)
 
     def goal(self, spec: TargetSpec, leader: BodySpec) -> None:
         articulated = isinstance(leader.shape, ArticulatedSpec)

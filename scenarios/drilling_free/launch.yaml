@@ -28,9 +28,7 @@ physics:
     - {frame: pelvis, point: pelvis, K: [1000, 100], B_c: [100, 10], orientation: hold}
     - {frame: left_foot, K: [1000, 100], B_c: [100, 10]}
     - {frame: right_foot, K: [1000, 100], B_c: [100, 10]}
-  guides:
-    - {name: drill_axis, kind: prismatic, frame: drill, axis: [1, 0, 0], tool_axis: [0, 0, 1], stiffness: [2000, 200], damping: [200, 20], enabled: false}
-    - {name: lamp_spot, kind: orientation, frame: lamp, spot: [0.90, -0.21, 1.116], lamp_axis: [0, 0, 1], stiffness: 200, damping: 20, enabled: false}
+  guides_enabled: {drill_axis: false, lamp_spot: false}   # the scene's guides start off
   contacts: {obstacles: [wall, floor], activation_m: 0.02}
   feasibility: {tolerance_m: 0.05, horizon_s: 0.5}
 record: {enabled: true}

@@ -18,7 +18,7 @@ def main() -> int:
     GOLDEN.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as tmp:
         return subprocess.call(
-            [sys.executable, "-m", "ardoise.cli", "run", "trap", "--max-ticks", "80", "--out", tmp, "--record", str(GOLDEN), "--quiet"]
+            [sys.executable, "-m", "ardoise.cli", "run", "trap", "--max-ticks", "80", "--out", tmp, "--record", str(GOLDEN), "--quiet", "--no-report"]
         )
 
 

@@ -169,3 +169,27 @@ def test_auto_self_collision_pairs_skip_parts_that_touch_at_rest() -> None:
     pairs = h.self_pairs(h.configuration(pin.SE3.Identity()), only=h.distal)
     assert ("left_hand", "right_hand") in pairs and ("middle_thorax", "right_hand") in pairs
     assert all("right_upperarm" not in p or "middle_thorax" not in p for p in pairs)  # the shoulder touches the thorax
+
+
+def test_the_scenes_guides_start_as_the_launch_file_says() -> None:
+    """drilling's scene declares both guides (on); drilling_free's launch file starts them off."""
+    from tests.unit.physics_builders import scenario_world
+
+    guided, _ = scenario_world("drilling")
+    free, _ = scenario_world("drilling_free")
+    assert {n: g.enabled for n, g in guided.setup.guides.items()} == {"drill_axis": True, "lamp_spot": True}
+    assert {n: g.enabled for n, g in free.setup.guides.items()} == {"drill_axis": False, "lamp_spot": False}
+
+
+def test_a_launch_file_cannot_switch_a_guide_nobody_declared() -> None:
+    import msgspec
+
+    from ardoise.errors import SpecError
+    from ardoise.sim.physics_world import PhysicsWorld
+    from ardoise.sim.scene import load_scene
+    from tests.unit.physics_builders import scenario_world
+
+    _w, launch = scenario_world("drilling")
+    physics = msgspec.structs.replace(launch.spec.physics, guides_enabled={"drill_axes": False})
+    with pytest.raises(SpecError, match="physics.guides_enabled: no guide 'drill_axes'; guides: drill_axis, lamp_spot"):
+        PhysicsWorld(load_scene(launch.spec.scene), physics, launch.spec.tick_hz)

@@ -388,3 +388,16 @@ def test_head_limits_are_configurable_per_scene(tmp_path: Path) -> None:
     assert q[names.index("middle_cervical_Z")] == pytest.approx(-math.radians(20))
     message = error_of(tmp_path, text.replace("[30, 20, 15, 45]", "[30, 20, 15, 0]"))
     assert "field `bodies[0].shape.head_limits_deg[3]`: expected a limit in (0, 180) deg" in message
+
+
+def test_virtual_guides_are_declared_in_the_scene(tmp_path: Path) -> None:
+    """A scene's `guides:` go into the Scene message (so they are recorded and replayed); a bad one
+    names its field and line."""
+    text = BASE + "guides:\n  - {name: drill_axis, kind: prismatic, frame: drill, axis: [1, 0, 0]}\n  - {name: lamp, kind: orientation, frame: lamp, spot: [1, 0, 1], stiffness: 200, damping: 20}\n"
+    scene = load_text(tmp_path, text)
+    assert [(g.name, g.kind, g.enabled) for g in scene.guides] == [("drill_axis", "prismatic", True), ("lamp", "orientation", True)]
+    assert scene.guides[0].axis == (1.0, 0.0, 0.0)
+    message = error_of(tmp_path, text.replace(", axis: [1, 0, 0]", ""))
+    assert "field `guides[0].axis`: a prismatic guide needs its axis (world)" in message
+    message = error_of(tmp_path, text.replace("name: lamp", "name: drill_axis"))
+    assert "field `guides[1].name`: duplicate guide 'drill_axis' (first at guides[0])" in message
