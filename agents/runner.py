@@ -14,6 +14,7 @@ from __future__ import annotations
 import logging
 import threading
 from collections import deque
+from collections.abc import Mapping
 from typing import Any
 
 from ardoise.agents.base import Agent, Contribution, Snapshot
@@ -31,6 +32,29 @@ HISTORY = 512  # versions kept per key (realtime agents may lag a few ticks)
 def reads_of(agent: Agent) -> tuple[Key, ...]:
     """The keys the agent's snapshots hold (declare CONTROL to see Δ_pos / Δ_or)."""
     return tuple(agent.reads)
+
+
+def snapshot_keys(agent: Agent, name: str) -> tuple[Key, ...]:
+    """What the runner keeps for agent ``name``: its reads, and its own memo."""
+    memo = keys.AGENT_MEMO(name)
+    reads = reads_of(agent)
+    return reads if memo in reads else (*reads, memo)
+
+
+def snapshot_at(tick: m.Tick, name: str, wanted: tuple[Key, ...], history: Mapping[str, Mapping[int, Any]]) -> Snapshot | None:
+    """The snapshot of tick ``tick`` for agent ``name``: exactly the versions the tick names of
+    the ``wanted`` keys, from ``history`` (key -> tick -> message); None while one has not arrived."""
+    values: dict[Key, Any] = {}
+    for key in wanted:
+        version = tick.versions.get(key.name)
+        if version is None:
+            continue  # not on the blackboard yet at this tick
+        msg = history[key.name].get(version)
+        if msg is None:
+            return None  # that version has not arrived yet
+        values[key] = msg
+    memo = values.pop(keys.AGENT_MEMO(name), None)
+    return Snapshot(tick.tick, values, values.get(keys.CONTROL), memo.values if memo is not None else None)
 
 
 def compute(agent: Agent, name: str, snapshot: Snapshot) -> m.Contribution:
@@ -56,10 +80,7 @@ class AgentRunner:
         self.name = name
         self.agent = agent
         self.kind = kind or f"{type(agent).__module__}:{type(agent).__qualname__}"
-        self._memo_key = keys.AGENT_MEMO(name)
-        self._reads = reads_of(agent)
-        if self._memo_key not in self._reads:
-            self._reads = (*self._reads, self._memo_key)  # its own state, always
+        self._reads = snapshot_keys(agent, name)
         self._history: dict[str, dict[int, Any]] = {k.name: {} for k in self._reads}
         self._order: dict[str, deque[int]] = {k.name: deque() for k in self._reads}
         self._pending: deque[m.Tick] = deque()
@@ -100,17 +121,7 @@ class AgentRunner:
 
     # -- stepping ------------------------------------------------------------------------
     def _snapshot(self, tick: m.Tick) -> Snapshot | None:
-        values: dict[Key, Any] = {}
-        for key in self._reads:
-            version = tick.versions.get(key.name)
-            if version is None:
-                continue  # not on the blackboard yet at this tick
-            msg = self._history[key.name].get(version)
-            if msg is None:
-                return None  # that version has not arrived yet
-            values[key] = msg
-        memo = values.pop(self._memo_key, None)
-        return Snapshot(tick.tick, values, values.get(keys.CONTROL), memo.values if memo is not None else None)
+        return snapshot_at(tick, self.name, self._reads, self._history)
 
     def _drain(self) -> None:
         while self._pending:

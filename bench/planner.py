@@ -47,7 +47,7 @@ import msgspec
 import numpy as np
 
 from ardoise.agents.registry import build
-from ardoise.agents.runner import AgentRunner
+from ardoise.agents.runner import snapshot_at, snapshot_keys
 from ardoise.bus import codec, keys
 from ardoise.bus import launch as launchfile
 from ardoise.bus import launcher
@@ -164,9 +164,9 @@ def run_once(launch: launchfile.Launch, out: Path, seed: int) -> tuple[RunFigure
 class StepTimer:
     """Times each agent's ``step`` on the snapshots it saw in recorded runs.
 
-    The snapshots are built by the agent's own :class:`AgentRunner` rule
-    (``_snapshot``: the versions the tick names of the keys the runner reads),
-    from the recording's messages instead of the bus: the agents' real inputs."""
+    The snapshots are built by the agent runner's own rule (``snapshot_at``: the
+    versions the tick names of the keys the runner keeps), from the recording's
+    messages instead of the bus: the agents' real inputs."""
 
     def __init__(self, launch: launchfile.Launch, samples_per_run: int) -> None:
         if launch.base_dir not in sys.path:
@@ -177,8 +177,9 @@ class StepTimer:
         self.errors: dict[str, int] = {name: 0 for name, _, _ in self.entries}
 
     def add_recording(self, path: Path) -> None:
-        runners = {name: AgentRunner(None, name, agent, kind) for name, kind, agent in self.entries}  # type: ignore[arg-type]
-        wanted = {k.name: k for r in runners.values() for k in r._reads}
+        kept = {name: snapshot_keys(agent, name) for name, _kind, agent in self.entries}
+        agents = {name: agent for name, _kind, agent in self.entries}
+        wanted = {k.name: k for ks in kept.values() for k in ks}
         history: dict[str, dict[int, object]] = {name: {} for name in wanted}
         ticks = []
         for r in read(path).records:
@@ -189,18 +190,17 @@ class StepTimer:
             elif r.topic in wanted:
                 msg = codec.decode(wanted[r.topic], r.payload, "recording")
                 history[r.topic].setdefault(msg.tick, msg)
-        for name, runner in runners.items():
-            runner._history = {k.name: history[k.name] for k in runner._reads}  # every version, no eviction
+        for name, agent in agents.items():
             due = [t for t in ticks if name in t.due]
-            snaps = [s for s in (runner._snapshot(t) for t in due) if s is not None]
+            snaps = [s for s in (snapshot_at(t, name, kept[name], history) for t in due) if s is not None]
             if not snaps:
                 continue
             for s in snaps[:WARMUP]:
-                self._step(name, runner.agent, s)
+                self._step(name, agent, s)
             timed = snaps[WARMUP:] or snaps
             picks = np.unique(np.linspace(0, len(timed) - 1, min(self.samples_per_run, len(timed))).round().astype(int))
             for i in picks:
-                spent = [self._step(name, runner.agent, timed[i]) for _ in range(REPEATS)]
+                spent = [self._step(name, agent, timed[i]) for _ in range(REPEATS)]
                 self.times[name].append(statistics.median(spent))
 
     def _step(self, name: str, agent, snapshot) -> float:

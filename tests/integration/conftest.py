@@ -22,6 +22,7 @@ from ardoise.bus.session import free_port
 
 ROOT = Path(__file__).resolve().parents[2]
 TRAP = ROOT / "scenarios" / "trap"
+SCENARIOS = ROOT / "scenarios"
 
 SCENE = """
 name: box
@@ -40,6 +41,38 @@ def cli(*args: str, cwd: Path | None = None, timeout: float = 240, env: dict | N
     return subprocess.run(
         [sys.executable, "-m", "ardoise.cli", *args], cwd=cwd, capture_output=True, text=True, timeout=timeout, env=e
     )
+
+
+def run_scenario(tmp_path: Path, launch: str | Path, *extra: str) -> tuple[dict, Path, str]:
+    """``ardoise run <launch>`` recorded under ``tmp_path``: (its run/outcome, the recording, stdout)."""
+    import json
+
+    from ardoise.recordings.mcapfile import read
+
+    rec = tmp_path / "run.mcap"
+    p = cli("run", str(launch), "--out", str(tmp_path / "runs"), "--record", str(rec), "--quiet", *extra)
+    assert p.returncode == 0, p.stdout + p.stderr
+    return json.loads(read(rec).topic("run/outcome")[0].payload), rec, p.stdout
+
+
+def scenario_variant(tmp_path: Path, name: str, operator: bool = True, **changes: object) -> Path:
+    """Scenario ``name``'s launch file written under ``tmp_path`` with its paths made absolute and
+    ``changes`` applied; without ``operator``, its operator agents and its devices are dropped."""
+    import yaml
+
+    folder = SCENARIOS / name
+    spec = yaml.safe_load((folder / "launch.yaml").read_text())
+    spec["scene"] = str(folder / spec["scene"])
+    for d in spec.get("devices", []):
+        d["file"] = str(folder / d["file"])
+    if not operator:
+        spec["agents"] = [a for a in spec["agents"] if a["kind"] != "operator"]
+        spec["devices"] = []
+    spec.update(changes)
+    tmp_path.mkdir(parents=True, exist_ok=True)
+    path = tmp_path / "launch.yaml"
+    path.write_text(yaml.safe_dump(spec))
+    return path
 
 
 def write_launch(folder: Path, body: str, scene: str = SCENE, files: dict[str, str] | None = None) -> Path:

@@ -9,28 +9,20 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import yaml
 
 from ardoise.bus import codec, keys
 from ardoise.recordings.mcapfile import read
 from ardoise.sim.models import build
 
-from .conftest import cli
-
-SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
+from .conftest import cli, run_scenario, scenario_variant
 
 
-def run(tmp_path: Path, launch: str | Path, *extra: str) -> tuple[dict, Path, str]:
-    rec = tmp_path / "run.mcap"
-    p = cli("run", str(launch), "--out", str(tmp_path / "runs"), "--record", str(rec), "--quiet", *extra)
-    assert p.returncode == 0, p.stdout + p.stderr
-    return json.loads(read(rec).topic("run/outcome")[0].payload), rec, p.stdout
 
 
 def test_the_manikin_mounts_the_bottle_and_the_run_replays(tmp_path: Path) -> None:
     """The bottle reaches its bracket (position within 3 cm, axis within 0.15 rad) without touching
     the bulkhead; the manikin has 39 degrees of freedom; the report is written; the run replays bit for bit."""
-    outcome, rec, out = run(tmp_path, "oxygen")
+    outcome, rec, out = run_scenario(tmp_path, "oxygen")
     assert outcome["reached"] is True and outcome["max_penetration_m"] == 0.0
     r = read(rec)
     scene = codec.decode(keys.SCENE, r.topic("world/scene")[0].payload)
@@ -46,28 +38,11 @@ def test_the_manikin_mounts_the_bottle_and_the_run_replays(tmp_path: Path) -> No
     assert p.returncode == 0, p.stdout + p.stderr
 
 
-def stuck_launch(tmp_path: Path, operator: bool) -> Path:
-    folder = SCENARIOS / "oxygen_stuck"
-    spec = yaml.safe_load((folder / "launch.yaml").read_text())
-    spec["scene"] = str(folder / "scene.yaml")
-    if operator:
-        for d in spec["devices"]:
-            d["file"] = str(folder / d["file"])
-    else:
-        spec["agents"] = [a for a in spec["agents"] if a["kind"] != "operator"]
-        spec["devices"] = []
-        spec["max_ticks"] = 1200
-    tmp_path.mkdir(parents=True, exist_ok=True)
-    path = tmp_path / "launch.yaml"
-    path.write_text(yaml.safe_dump(spec))
-    return path
-
-
 def test_inside_the_u_the_agents_stall_and_the_operator_rescues_them(tmp_path: Path) -> None:
     """From inside the U of cabin equipment the automatic agents stall (a local minimum); the
     replayed operator pauses attraction, walks the manikin out and round to the trap, resumes it,
     and the bottle is mounted."""
-    stalled, _rec, _out = run(tmp_path / "alone", stuck_launch(tmp_path / "alone", operator=False))
+    stalled, _rec, _out = run_scenario(tmp_path / "alone", scenario_variant(tmp_path / "alone", "oxygen_stuck", operator=False, max_ticks=1200))
     assert stalled["reached"] is False and stalled["ticks"] == 1200
-    rescued, _rec, _out = run(tmp_path / "with", stuck_launch(tmp_path / "with", operator=True))
+    rescued, _rec, _out = run_scenario(tmp_path / "with", scenario_variant(tmp_path / "with", "oxygen_stuck"))
     assert rescued["reached"] is True and rescued["max_penetration_m"] == 0.0

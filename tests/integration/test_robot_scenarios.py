@@ -10,7 +10,6 @@ aircraft trap with its camera (d); each with a stuck variant that a replayed ope
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import pytest
@@ -19,39 +18,16 @@ import yaml
 from ardoise.bus import codec, keys
 from ardoise.recordings.mcapfile import read
 
-from .conftest import cli
-
-SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
+from .conftest import SCENARIOS, cli, run_scenario, scenario_variant
 
 
-def run(tmp_path: Path, launch: str | Path, *extra: str) -> tuple[dict, Path]:
-    rec = tmp_path / "run.mcap"
-    p = cli("run", str(launch), "--out", str(tmp_path / "runs"), "--record", str(rec), "--quiet", *extra)
-    assert p.returncode == 0, p.stdout + p.stderr
-    return json.loads(read(rec).topic("run/outcome")[0].payload), rec
 
-
-def variant(tmp_path: Path, name: str, operator: bool = True, **changes: object) -> Path:
-    """The scenario's launch file written under ``tmp_path`` with its paths made absolute;
-    without ``operator``, the operator agent and the devices are dropped."""
-    folder = SCENARIOS / name
-    spec = yaml.safe_load((folder / "launch.yaml").read_text())
-    spec["scene"] = str(folder / spec["scene"])
-    for d in spec.get("devices", []):
-        d["file"] = str(folder / d["file"])
-    if not operator:
-        spec["agents"] = [a for a in spec["agents"] if a["kind"] != "operator"]
-        spec["devices"] = []
-    spec.update(changes)
-    path = tmp_path / "launch.yaml"
-    path.write_text(yaml.safe_dump(spec))
-    return path
 
 
 def test_the_robot_puts_its_camera_on_the_wall_point(tmp_path: Path) -> None:
     """(b): the camera frame reaches the point between the shelf and the pipe within 5 mm,
     well within the horizon, with no penetration at any tick."""
-    outcome, _rec = run(tmp_path, "robot_wall")
+    outcome, _rec, _out = run_scenario(tmp_path, "robot_wall")
     assert outcome["reached"] is True and outcome["ticks"] < 600
     assert outcome["max_penetration_m"] == 0.0 and outcome["final_distance_m"] <= 0.005
 
@@ -64,7 +40,7 @@ def test_without_the_arm_in_repulsion_the_pipe_stops_the_arm(tmp_path: Path) -> 
     for a in spec["agents"]:
         if a["kind"] == "repulsion":
             a["params"] = {k: v for k, v in a["params"].items() if k not in ("joints", "body")}
-    outcome, _rec = run(tmp_path, variant(tmp_path, "robot_wall", agents=spec["agents"], max_ticks=500))
+    outcome, _rec, _out = run_scenario(tmp_path, scenario_variant(tmp_path, "robot_wall", agents=spec["agents"], max_ticks=500))
     assert outcome["reached"] is False and outcome["final_distance_m"] > 0.1
     assert outcome["max_penetration_m"] == 0.0
 
@@ -72,7 +48,7 @@ def test_without_the_arm_in_repulsion_the_pipe_stops_the_arm(tmp_path: Path) -> 
 def test_the_robot_camera_sees_the_valve(tmp_path: Path) -> None:
     """(d): the segment from the camera to the valve is clear and the optical axis on it, with no
     penetration; the visibility agent's cone width is on the blackboard within its limits."""
-    outcome, rec = run(tmp_path, "camera_visibility")
+    outcome, rec, _out = run_scenario(tmp_path, "camera_visibility")
     assert outcome["reached"] is True and outcome["ticks"] < 600 and outcome["max_penetration_m"] == 0.0
     widths = [codec.decode(keys.AGENT_MEMO("visual"), x.payload).values["cone_rad"] for x in read(rec).topic("agent/visual/memo")]
     assert widths and min(widths) >= 0.0349 - 1e-9 and max(widths) <= 0.1397 + 1e-9  # 2° and 8°
@@ -83,7 +59,7 @@ def test_in_the_u_the_automatic_agents_stall(tmp_path: Path, name: str) -> None:
     """Started inside the U of crates, without the operator the agents balance against its closed
     end (a local minimum): the goal is not reached within the horizon, nothing penetrates."""
     horizon = yaml.safe_load((SCENARIOS / name / "launch.yaml").read_text())["max_ticks"]
-    outcome, _rec = run(tmp_path, variant(tmp_path, name, operator=False))
+    outcome, _rec, _out = run_scenario(tmp_path, scenario_variant(tmp_path, name, operator=False))
     assert outcome["reached"] is False and outcome["ticks"] == horizon
     assert outcome["max_penetration_m"] == 0.0
 
@@ -93,7 +69,7 @@ def test_the_operator_track_rescues_it(tmp_path: Path, name: str) -> None:
     """The replayed operator pauses attraction (and visual) with a button, drives the platform out
     of the U and around it, resumes them, and the agents reach the goal with no penetration; the
     robot_wall_stuck recording replays bit for bit."""
-    outcome, rec = run(tmp_path, variant(tmp_path, name))
+    outcome, rec, _out = run_scenario(tmp_path, scenario_variant(tmp_path, name))
     assert outcome["reached"] is True and outcome["max_penetration_m"] == 0.0
     states = [codec.decode(keys.CONTROL, x.payload) for x in read(rec).topic("control/state")]
     assert any(s.agents["attraction"].paused for s in states) and not states[-1].agents["attraction"].paused

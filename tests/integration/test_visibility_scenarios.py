@@ -6,7 +6,6 @@ see the valve in the bay above the aircraft trap (trunk + head agents, the visib
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import yaml
@@ -14,22 +13,15 @@ import yaml
 from ardoise.bus import codec, keys
 from ardoise.recordings.mcapfile import read
 
-from .conftest import cli
-
-SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
+from .conftest import SCENARIOS, cli, run_scenario, scenario_variant
 
 
-def run(tmp_path: Path, launch: str | Path, *extra: str) -> tuple[dict, Path]:
-    rec = tmp_path / "run.mcap"
-    p = cli("run", str(launch), "--out", str(tmp_path / "runs"), "--record", str(rec), "--quiet", *extra)
-    assert p.returncode == 0, p.stdout + p.stderr
-    return json.loads(read(rec).topic("run/outcome")[0].payload), rec
 
 
 def test_the_manikin_finds_a_place_to_see_the_valve(tmp_path: Path) -> None:
     """The valve is seen (nothing on the eye-valve segment, vision axis on it), with no penetration,
     and the visibility agent's cone width is on the blackboard, widening and narrowing within its limits."""
-    outcome, rec = run(tmp_path, "visibility")
+    outcome, rec, _out = run_scenario(tmp_path, "visibility")
     assert outcome["reached"] is True and outcome["max_penetration_m"] == 0.0
     r = read(rec)
     widths = [codec.decode(keys.AGENT_MEMO("visual"), x.payload).values["cone_rad"] for x in r.topic("agent/visual/memo")]
@@ -47,28 +39,13 @@ def test_without_the_visibility_agent_the_pipe_hides_the_valve(tmp_path: Path) -
     spec["max_ticks"] = 600
     launch = tmp_path / "launch.yaml"
     launch.write_text(yaml.safe_dump(spec))
-    outcome, _rec = run(tmp_path, launch)
+    outcome, _rec, _out = run_scenario(tmp_path, launch)
     assert outcome["reached"] is False
-
-
-def stuck_launch(tmp_path: Path, operator: bool) -> Path:
-    spec = yaml.safe_load((SCENARIOS / "visibility_stuck" / "launch.yaml").read_text())
-    spec["scene"] = str(SCENARIOS / "visibility_stuck" / "scene.yaml")
-    if operator:
-        for d in spec["devices"]:
-            d["file"] = str(SCENARIOS / "visibility_stuck" / d["file"])
-    else:
-        spec["agents"] = [a for a in spec["agents"] if a["kind"] != "operator"]
-        spec["devices"] = []
-        spec["max_ticks"] = 1200
-    path = tmp_path / "launch.yaml"
-    path.write_text(yaml.safe_dump(spec))
-    return path
 
 
 def test_in_the_u_the_automatic_agents_stall(tmp_path: Path) -> None:
     """Started inside the U of ground equipment, attraction and repulsion balance: a local minimum."""
-    outcome, _rec = run(tmp_path, stuck_launch(tmp_path, operator=False))
+    outcome, _rec, _out = run_scenario(tmp_path, scenario_variant(tmp_path, "visibility_stuck", operator=False, max_ticks=1200))
     assert outcome["reached"] is False and outcome["ticks"] == 1200
     assert outcome["max_penetration_m"] < 0.005
 
@@ -76,7 +53,7 @@ def test_in_the_u_the_automatic_agents_stall(tmp_path: Path) -> None:
 def test_the_operator_track_rescues_it_and_the_run_replays(tmp_path: Path) -> None:
     """The replayed operator pauses attraction and visual with buttons, walks the manikin out and
     around, resumes them, and they finish; the recording replays bit for bit."""
-    outcome, rec = run(tmp_path, stuck_launch(tmp_path, operator=True))
+    outcome, rec, _out = run_scenario(tmp_path, scenario_variant(tmp_path, "visibility_stuck"))
     assert outcome["reached"] is True and outcome["max_penetration_m"] < 0.005
     states = [codec.decode(keys.CONTROL, x.payload) for x in read(rec).topic("control/state")]
     assert any(s.agents["attraction"].paused for s in states) and not states[-1].agents["attraction"].paused
