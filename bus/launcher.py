@@ -74,6 +74,7 @@ def children_of(
     recording: Path | None,
     replay: Path | None = None,
     sim_bus_args: list[str] | None = None,
+    view: Path | None = None,
 ) -> list[Child]:
     s = launch.spec
     common = ["--launch-json", str(launch_json), *bus_args]
@@ -83,6 +84,8 @@ def children_of(
     if recording is not None:
         extra = ["--replay-of", str(replay)] if replay else []
         kids.append(Child("recorder", python_argv("record", *common, "--out", str(recording), *extra), env=env))
+    if view is not None:  # the Rerun view, rate-limited, into an .rrd (ardoise view --run)
+        kids.append(Child("view", python_argv("view", "--run", launch.run_id, *bus_args, "--rrd", str(view)), env=env))
     for a in s.agents:
         kids.append(Child(a.name, python_argv("agent", a.name, *common), a.restart, a.max_restarts, env))
     if replay is None:
@@ -100,6 +103,7 @@ def run(
     replay: Path | None = None,
     quiet: bool = False,
     stop_event: threading.Event | None = None,
+    view: bool = False,
 ) -> LaunchResult:
     """Run ``launch`` to its end; ``recording`` defaults to the launch file's record path.
 
@@ -121,7 +125,7 @@ def run(
     out = (lambda line: lines.append(line)) if quiet else None
     stop = stop_event or threading.Event()
     t0 = time.monotonic()
-    group = Group(children_of(launch, launch_json, child.to_args(), recording, replay, sim_bus.to_args()), out=out)
+    group = Group(children_of(launch, launch_json, child.to_args(), recording, replay, sim_bus.to_args(), run_dir / "view.rrd" if view else None), out=out)
     sim = group.children["sim"]
     group.start_one(sim)
     if endpoint is not None and not wait_listening(endpoint, 30.0, lambda: sim.popen is not None and sim.popen.poll() is None):

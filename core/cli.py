@@ -92,7 +92,7 @@ def cmd_launch(args: argparse.Namespace) -> int:
     recording = Path(args.record) if args.record else None
     if recording is None and launch.spec.record.enabled:
         recording = launchfile.recording_path(launch, out_dir)
-    result = launcher.run(launch, out_dir, recording=recording, quiet=args.quiet)
+    result = launcher.run(launch, out_dir, recording=recording, quiet=args.quiet, view=args.view)
     report = None if args.no_report else _write_report(result)
     _print_outcome(result, print, report)
     if args.require_goal and not (result.outcome or {}).get("reached"):
@@ -166,7 +166,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
     if args.play:
         return replay.play(Path(args.file), speed=args.speed, connect=args.connect)
-    return replay.verify_cli(Path(args.file), Path(args.out), times=args.times)
+    return replay.verify_cli(Path(args.file), Path(args.out), times=args.times, view=args.view)
 
 
 def cmd_control(args: argparse.Namespace) -> int:
@@ -189,6 +189,30 @@ def cmd_control(args: argparse.Namespace) -> int:
         bus.put(keys.CONTROL_REQUEST, req)
     print(f"sent {req}")
     return 0
+
+
+def cmd_view(args: argparse.Namespace) -> int:
+    """A recording (every tick) or a live run (rate-limited) in Rerun: an .rrd and/or a viewer."""
+    if args.file:
+        from ardoise.recordings.view import from_recording
+
+        if not args.rrd and not args.spawn:
+            raise ArdoiseError("ardoise view FILE.mcap: give --rrd OUT.rrd and/or --spawn")
+        rrd = Path(args.rrd) if args.rrd else Path(args.file).with_suffix(".rrd")
+        view = from_recording(args.file, rrd)
+        print(f"view: {view.logged} messages logged, {view.skipped} not shown; {rrd}")
+        if args.spawn:
+            from ardoise.recordings.view_live import viewer_executable
+            import subprocess
+
+            subprocess.Popen([viewer_executable(), str(rrd), "--bind", args.bind, "--memory-limit", args.memory_limit])
+        return 0
+    if not args.run or not (args.connect or args.multicast or args.bus_config):
+        raise ArdoiseError("ardoise view: give a recording (FILE.mcap), or --run RUN-ID with --connect ENDPOINT (the sim's)")
+    from ardoise.bus.session import bus_from_args
+    from ardoise.recordings import view_live
+
+    return view_live.run(bus_from_args(args), args.run, Path(args.rrd) if args.rrd else None, args.spawn, hz=args.hz, bind=args.bind, port=args.port, memory_limit=args.memory_limit)
 
 
 def _seed(text: str) -> int:
@@ -217,6 +241,7 @@ def build_parser() -> argparse.ArgumentParser:
         sp.add_argument("--listen", action="append", default=None, metavar="ENDPOINT", help="the sim's endpoint (default: a free loopback port)")
         sp.add_argument("--connect", action="append", default=None, metavar="ENDPOINT", help="join an existing zenoh router or peer instead")
         sp.add_argument("--bus-config", default=None, metavar="FILE", help="a zenoh JSON5 configuration file for every process")
+        sp.add_argument("--view", action="store_true", help="also run the Rerun view (rate-limited) into <out>/<run-id>/view.rrd")
         sp.set_defaults(func=cmd_launch)
 
     sp = sub.add_parser("info", help="summarise a recording")
@@ -244,6 +269,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--connect", action="append", default=[], help="--play: endpoints to connect to")
     sp.add_argument("--out", default="runs", help="--verify: where the replayed recording goes")
     sp.add_argument("--times", type=int, default=1, help="--verify: replay this many times")
+    sp.add_argument("--view", action="store_true", help="--verify: also run the Rerun view of the replay into <out>/<replay-run-id>/view.rrd")
     sp.set_defaults(func=cmd_replay)
 
     sp = sub.add_parser("control", help="change an agent's rate, pause/work it, or retune Δ in a live run")
@@ -259,6 +285,20 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--guide-on", action="store_true")
     sp.add_argument("--guide-off", action="store_true")
     sp.set_defaults(func=cmd_control)
+
+    from ardoise.bus.session import add_bus_flags
+
+    sp = sub.add_parser("view", help="show a run in Rerun: from a recording, or live (--run, --connect); writes an .rrd and/or spawns a viewer")
+    sp.add_argument("file", nargs="?", default=None, help="an .mcap recording (every tick is logged); leave out for a live run")
+    sp.add_argument("--run", default=None, help="live: the run id")
+    sp.add_argument("--rrd", default=None, metavar="FILE", help="write the view to this .rrd file")
+    sp.add_argument("--spawn", action="store_true", help="start a Rerun viewer (needs a display)")
+    sp.add_argument("--hz", type=float, default=30.0, help="live: log at most this many updates per wall second (default 30; 0: every update)")
+    sp.add_argument("--bind", default="127.0.0.1", help="the spawned viewer's listening address (default: loopback only)")
+    sp.add_argument("--port", type=int, default=9876, help="the spawned viewer's gRPC port (default 9876)")
+    sp.add_argument("--memory-limit", default="25%", help="the spawned viewer drops its oldest data past this (default 25%% of RAM)")
+    add_bus_flags(sp)
+    sp.set_defaults(func=cmd_view)
 
     helps = {"panel": "the master agent panel: rates, pause/work and Δ of a live run (terminal UI)"}
     for name in PROCESS_COMMANDS:

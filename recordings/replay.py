@@ -23,7 +23,7 @@ from ardoise.recordings.schedule import schedule_of
 from ardoise.recordings.verify import Verdict, compare
 
 
-def verify(path: Path, out_dir: Path, quiet: bool = True) -> tuple[Verdict, Path, launcher.LaunchResult]:
+def verify(path: Path, out_dir: Path, quiet: bool = True, view: bool = False) -> tuple[Verdict, Path, launcher.LaunchResult]:
     recorded = read(path)
     schedule_of(recorded)  # fail early, with a clear message, on a recording that cannot be replayed
     try:
@@ -32,15 +32,15 @@ def verify(path: Path, out_dir: Path, quiet: bool = True) -> tuple[Verdict, Path
         raise RecordingError(f"{path}: no usable launch description in its metadata ({exc})") from None
     launch = msgspec.structs.replace(original, run_id=launchfile.new_run_id(original.spec.run + "-replay"))
     out = out_dir / f"{launch.run_id}.mcap"
-    result = launcher.run(launch, out_dir, recording=out, replay=path, quiet=quiet)
+    result = launcher.run(launch, out_dir, recording=out, replay=path, quiet=quiet, view=view)
     if result.code != 0:
         raise RecordingError(f"replay run failed ({result.code}): {'; '.join(result.failures) or 'see its log'}")
     return compare(recorded, read(out)), out, result
 
 
-def verify_cli(path: Path, out_dir: Path, times: int = 1) -> int:
+def verify_cli(path: Path, out_dir: Path, times: int = 1, view: bool = False) -> int:
     for i in range(times):
-        verdict, out, result = verify(path, out_dir, quiet=True)
+        verdict, out, result = verify(path, out_dir, quiet=True, view=view)
         if not verdict.ok:
             print(f"replay {i + 1}/{times}: MISMATCH, {verdict.compared} messages identical before it")
             print(str(verdict.mismatch))
