@@ -24,6 +24,16 @@ ROOT = Path(__file__).resolve().parents[2]
 TRAP = ROOT / "scenarios" / "trap"
 SCENARIOS = ROOT / "scenarios"
 
+# A manikin in a room with one wall (articulated-body runs)
+MANIKIN_ROOM = """
+name: room
+leader: manikin
+bodies:
+  - {name: wall, shape: {type: box, size: [0.1, 4.0, 3.0]}, position: [3.0, 0.0, 1.5]}
+  - {name: manikin, shape: {type: articulated, model: manikin}, position: [0.0, 0.5, 0.0], static: false}
+target: {position: [1.0, 0.0, 0.0], tolerance_m: 0.01, tolerance_rad: 0.05}
+"""
+
 SCENE = """
 name: box
 leader: body

@@ -13,18 +13,11 @@ from pathlib import Path
 
 from ardoise.recordings.mcapfile import read
 
-from .conftest import cli, write_launch
+from .conftest import MANIKIN_ROOM, cli, write_launch
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
-MANIKIN = """
-name: room
-leader: manikin
-bodies:
-  - {name: wall, shape: {type: box, size: [0.1, 4.0, 3.0]}, position: [3.0, 0.0, 1.5]}
-  - {name: manikin, shape: {type: articulated, model: manikin}, position: [0.0, 0.5, 0.0], static: false}
-target: {position: [1.0, 0.0, 0.0], tolerance_m: 0.01, tolerance_rad: 0.05}
-"""
+MANIKIN = MANIKIN_ROOM
 
 NOD = """
 from ardoise.agents.base import Contribution
