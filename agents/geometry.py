@@ -8,6 +8,7 @@ import numpy as np
 
 from ardoise.bus import keys
 from ardoise.bus import messages as m
+from ardoise.bus.keys import Key
 from ardoise.sim.rotations import quat_conjugate, quat_multiply
 
 _SMALL = 1e-12
@@ -60,3 +61,41 @@ def toward(error: np.ndarray, delta: float, gain: float) -> tuple[float, float, 
     """
     v = gain * np.asarray(error, float) / delta
     return (float(v[0]), float(v[1]), float(v[2]))
+
+
+# --- finite-difference repulsion on an articulated body (repulsion, visibility) -------------
+
+FdVariable = tuple[int, float, bool]  # (index in q, finite-difference step, is it a length)
+
+
+def trunk_variables(model, step_m: float, step_rad: float) -> list[FdVariable]:  # type: ignore[no-untyped-def]
+    """The planar trunk's (x, y, θ) as finite-difference variables."""
+    trunk = model.trunk_index.start
+    return [(trunk, step_m, True), (trunk + 1, step_m, True), (trunk + 2, step_rad, False)]
+
+
+def delta_descent(variables: Sequence[FdVariable], difference, delta_pos: float, delta_or: float) -> np.ndarray:  # type: ignore[no-untyped-def]
+    """−∇c in Δ units (the cost's change for one Δ_pos on a length, one Δ_or on an angle), by
+    central differences: ``difference(k, i, h)`` is c(q + h e_i) − c(q − h e_i) for variable k."""
+    v = np.zeros(len(variables))
+    for k, (i, h, is_length) in enumerate(variables):
+        g = difference(k, i, h) / (2 * h)
+        v[k] = -g * (delta_pos if is_length else delta_or)
+    return v
+
+
+def planar_request(  # type: ignore[no-untyped-def]
+    motion: Key, v: np.ndarray, weight: float, joints: Key | None = None, names: Sequence[str] = (), memo: dict | None = None
+):
+    """A contribution moving the trunk by v[:3] (x, y in Δ_pos, θ in Δ_or) and ``names`` by v[3:]
+    (Δ_or), scaled to norm ``weight``; only the ``memo`` when v is zero."""
+    from ardoise.agents.base import Contribution
+
+    n = float(np.linalg.norm(v))
+    if n == 0.0:
+        return Contribution(memo=memo)
+    v = v * (weight / n)
+    values: dict = {motion: m.Motion(translation=(float(v[0]), float(v[1]), 0.0), rotation=(0.0, 0.0, float(v[2])))}
+    if joints is not None:
+        values[joints] = m.JointMotion(deltas={name: float(d) for name, d in zip(names, v[3:])})
+    return Contribution(values, memo=memo)

@@ -23,7 +23,7 @@ import math
 import numpy as np
 
 from ardoise.agents.base import Contribution, Snapshot
-from ardoise.agents.geometry import joints_of, leader_pose
+from ardoise.agents.geometry import delta_descent, joints_of, leader_pose, planar_request, trunk_variables
 from ardoise.bus import keys
 from ardoise.bus import messages as m
 from ardoise.errors import InvalidParameter
@@ -119,22 +119,15 @@ class Repulsion:
             s = min(float(rest.min()) if rest.size else math.inf, float(skin.part_distances(dq, horizon, moved, pairs, exact=False).min()))
             return max(0.0, self.margin_m - s)
 
-        delta_pos, delta_or = snapshot.delta_pos, snapshot.delta_or
-        v = np.zeros(len(variables))
-        for k, (i, h, is_length) in enumerate(variables):
+        def difference(k: int, i: int, h: float) -> float:
             moved = sorted(near if k < 3 else near.intersection(self._moved(skin.body, i)))
-            g = (cost(i, h, moved) - cost(i, -h, moved)) / (2 * h)
-            v[k] = -g * (delta_pos if is_length else delta_or)  # the cost's change for one Δ step
+            return cost(i, h, moved) - cost(i, -h, moved)
+
+        v = delta_descent(variables, difference, snapshot.delta_pos, snapshot.delta_or)
         if not self.rotate:
             v[2] = 0.0
-        n = float(np.linalg.norm(v))
-        if n == 0.0:
-            return Contribution()
-        v *= self.gain * min(4.0, c / self.margin_m) / n
-        values: dict = {keys.LEADER_MOTION: m.Motion(translation=(float(v[0]), float(v[1]), 0.0), rotation=(0.0, 0.0, float(v[2])))}
-        if self.joints:
-            values[keys.JOINT_MOTION(body.name)] = m.JointMotion(deltas={name: float(d) for name, d in zip(self.joints, v[3:])})
-        return Contribution(values)
+        joints = keys.JOINT_MOTION(body.name) if self.joints else None
+        return planar_request(keys.LEADER_MOTION, v, self.gain * min(4.0, c / self.margin_m), joints, self.joints)
 
     def _moved(self, model, index: int) -> list[int]:  # type: ignore[no-untyped-def]
         """The skin parts joint coordinate ``index`` moves (a cache of a pure function of the model)."""
@@ -145,8 +138,7 @@ class Repulsion:
 
     def _variables(self, model) -> list[tuple[int, float, bool]]:  # type: ignore[no-untyped-def]
         """(index in q, finite-difference step, is it a length) of the trunk and the named joints."""
-        trunk = model.trunk_index.start
-        out = [(trunk, self.step_m, True), (trunk + 1, self.step_m, True), (trunk + 2, self.step_rad, False)]
+        out = trunk_variables(model, self.step_m, self.step_rad)
         index = {name: i for i, name in enumerate(model.names)}
         for name in self.joints:
             if name not in index:

@@ -28,7 +28,7 @@ import fcl
 import numpy as np
 
 from ardoise.agents.base import Contribution, Snapshot
-from ardoise.agents.geometry import joints_of
+from ardoise.agents.geometry import delta_descent, joints_of, planar_request, trunk_variables
 from ardoise.bus import keys
 from ardoise.bus import messages as m
 from ardoise.errors import InvalidParameter
@@ -88,9 +88,7 @@ class Visibility:
         self.widen_rad, self.narrow_rad = math.radians(widen_deg), math.radians(narrow_deg)
         self.step_m, self.step_rad = step_m, step_rad
         self.model = build(model)
-        trunk = self.model.trunk_index.start
-        # the variables of the gradient: (index in q, finite-difference step, is it a length)
-        self._vars = [(trunk, step_m, True), (trunk + 1, step_m, True), (trunk + 2, step_rad, False)]
+        self._vars = trunk_variables(self.model, step_m, step_rad)  # the variables of the gradient
         if head:
             self._vars += [(i, step_rad, False) for i in self.model.view_turning]  # α_b, θ_b (wrist_1, wrist_2 for the robot)
         self._head_names = [self.model.names[i] for i, _h, _l in self._vars[3:]]
@@ -163,20 +161,14 @@ class Visibility:
         c = self.cone_cost(q, target, width, near) if near else 0.0
         if c <= 0.0:
             return Contribution(memo=memo)
-        delta_pos, delta_or = snapshot.delta_pos, snapshot.delta_or
-        v = np.zeros(len(self._vars))
-        for k, (i, h, is_length) in enumerate(self._vars):
+
+        def difference(_k: int, i: int, h: float) -> float:
             plus, minus = q.copy(), q.copy()
             plus[i] += h
             minus[i] -= h
             # one GJK call a pair: its small overestimate is the same on both sides of the difference
-            g = (self.cone_cost(plus, target, width, near, False) - self.cone_cost(minus, target, width, near, False)) / (2 * h)
-            v[k] = -g * (delta_pos if is_length else delta_or)  # the cost's change for one Δ step
-        n = float(np.linalg.norm(v))
-        if n == 0.0:
-            return Contribution(memo=memo)
-        v *= self.gain * min(4.0, c / self.margin_m) / n
-        values: dict = {keys.MOTION(self.body): m.Motion(translation=(float(v[0]), float(v[1]), 0.0), rotation=(0.0, 0.0, float(v[2])))}
-        if self.head:
-            values[keys.JOINT_MOTION(self.body)] = m.JointMotion(deltas={name: float(d) for name, d in zip(self._head_names, v[3:])})
-        return Contribution(values, memo=memo)
+            return self.cone_cost(plus, target, width, near, False) - self.cone_cost(minus, target, width, near, False)
+
+        v = delta_descent(self._vars, difference, snapshot.delta_pos, snapshot.delta_or)
+        joints = keys.JOINT_MOTION(self.body) if self.head else None
+        return planar_request(keys.MOTION(self.body), v, self.gain * min(4.0, c / self.margin_m), joints, self._head_names, memo)
