@@ -161,6 +161,25 @@ def cmd_info(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_repair(args: argparse.Namespace) -> int:
+    from ardoise.recordings.repair import repair
+
+    print("\n".join(repair(args.file, args.out, force=args.force).lines()))
+    return 0
+
+
+def cmd_certs(args: argparse.Namespace) -> int:
+    from ardoise.bus import access, security
+    from ardoise.bus import launch as launchfile
+
+    launch = launchfile.load(scenario_path(args.file))
+    out = Path(args.out) if args.out else security.certs_dir(launch)
+    users = list(access.of_launch(launch))
+    files = security.generate(launch, out, users, days=args.days)
+    print(f"certs: {len(files)} files in {out} (CA, {len(launch.spec.hosts) or 1} host certificate(s), {len(users)} users); copy the folder to every host, keep it private")
+    return 0
+
+
 def cmd_replay(args: argparse.Namespace) -> int:
     from ardoise.recordings import replay
 
@@ -248,6 +267,12 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("file")
     sp.add_argument("--json", action="store_true")
     sp.set_defaults(func=cmd_info)
+
+    sp = sub.add_parser("repair", help="rewrite a recording cut mid-write (a killed recorder) complete and indexed")
+    sp.add_argument("file", help="the cut .mcap recording (never overwritten)")
+    sp.add_argument("-o", "--out", default=None, metavar="OUT.mcap", help="where to write it (default: FILE.repaired.mcap beside it)")
+    sp.add_argument("--force", action="store_true", help="rewrite a recording that is complete already")
+    sp.set_defaults(func=cmd_repair)
 
     sp = sub.add_parser("report", help="the outcome report of a recording: <stem>.report.json and <stem>.report.png")
     sp.add_argument("file", help="an .mcap recording")

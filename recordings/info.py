@@ -23,12 +23,22 @@ class Info:
     stalls: int
     outcome: dict | None
     complete: bool
+    cut: bool = False  # the file was never closed (a killed recorder): read up to the cut
+    recovered: str = ""  # what ``ardoise repair`` discarded, when the file is a repaired one
 
     def lines(self) -> list[str]:
+        if self.complete:
+            state = "yes"
+        elif self.cut:
+            state = "no: cut (not closed): run ardoise repair; read up to the cut"
+        elif self.recovered:
+            state = f"no: recovered by ardoise repair from a cut file ({self.recovered})"
+        else:
+            state = "no (closed before the run's stop tick)"
         out = [
             f"run        {self.run_id} ({self.mode})",
             f"ticks      {self.first_tick}..{self.last_tick}  sim duration {self.duration_s:.3f} s",
-            f"complete   {'yes' if self.complete else 'no (cut short; read up to the cut)'}",
+            f"complete   {state}",
             f"drops      {sum(self.drops.values())}" + (f" {self.drops}" if self.drops else ""),
             f"errors     {self.rejected} rejected messages, {self.stalls} barrier stalls",
         ]
@@ -66,4 +76,6 @@ def info(rec: Recording) -> Info:
         stalls=counts.get(keys.STALL.name, 0),
         outcome=outcome,
         complete=rec.complete and rec.summary.get("complete") == "true",
+        cut=not rec.complete,
+        recovered=f"{rec.summary.get('discarded_bytes', '?')} bytes of its tail discarded" if rec.summary.get("recovered") == "true" else "",
     )

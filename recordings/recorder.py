@@ -92,6 +92,7 @@ class Recorder:
             self._wake.clear()
             while q:
                 self._handle(*q.popleft())
+            self.sink.flush()  # due every flush_s: what a killed recorder leaves is recoverable
             if self._closing and not q:
                 break
         self._flush_all()
@@ -106,6 +107,7 @@ class Recorder:
             if not batch:
                 if self._closing:
                     break
+                self.sink.flush()  # idle: the open chunk reaches the file once flush_s has passed
                 self._wake.wait(POLL_S)
         self._flush_all()
 
