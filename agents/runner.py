@@ -135,8 +135,8 @@ class AgentRunner:
 
     # -- life cycle --------------------------------------------------------------------------
     def _late_join(self) -> None:
-        latest = self.bus.query_latest()
         wanted = {k.name: k for k in self._reads}
+        latest = self.bus.query_latest(names=[*wanted, keys.TICK.name])
         tick_payload = latest.pop(keys.TICK.name, None)
         with self._lock:
             for name, (payload, writer) in latest.items():

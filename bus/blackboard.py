@@ -185,14 +185,19 @@ class Bus:
         except Exception:  # the session may be closing
             log.debug("could not publish rejection", exc_info=True)
 
-    def query_latest(self, timeout_s: float = 2.0) -> dict[str, tuple[bytes, str]]:
-        """The latest payload of every stored key of the run (late join)."""
+    def query_latest(self, timeout_s: float = 2.0, names: Iterable[str] | None = None) -> dict[str, tuple[bytes, str]]:
+        """The latest payload of every stored key of the run, or of the keys ``names`` (late join).
+
+        Asking for named keys only is what a process with least-privilege access may do
+        (``bus/access.py``): it may query what it reads, not the whole run."""
         out: dict[str, tuple[bytes, str]] = {}
         head = f"{keys.PREFIX}/{self.run}/"
-        for reply in self.session.get(f"{head}**", timeout=timeout_s):
-            if reply.ok is not None:
-                s = reply.ok
-                out[str(s.key_expr)[len(head) :]] = (s.payload.to_bytes(), _writer_of(s))
+        selectors = [f"{head}**"] if names is None else [head + n for n in names]
+        for selector in selectors:
+            for reply in self.session.get(selector, timeout=timeout_s):
+                if reply.ok is not None:
+                    s = reply.ok
+                    out[str(s.key_expr)[len(head) :]] = (s.payload.to_bytes(), _writer_of(s))
         return out
 
     # -- liveliness ------------------------------------------------------------------------

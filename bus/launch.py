@@ -19,6 +19,11 @@ physics: {...}             # the world is a physical manikin driven by motion ca
 fmus:                      # plant dynamics as co-simulation FMUs (sim/fmu_launch.py)
   - {name: joint, file: joint.fmu, inputs: {torque: "input/spacemouse.sample.translation[0]"}, outputs: [angle]}
 record: {enabled: true, path: "{out}/{run}.mcap"}   # {out}: the --out folder (default runs/)
+hosts:                     # optional: processes spread over machines (bus/hosts.py)
+  physics: {address: 10.0.0.1}         # each host runs a zenoh router on address:port (default 7447)
+  agents: {address: 10.0.0.2}
+sim_host: physics          # default: the first host; record.host defaults to it too
+security: {tls: true, auth: true, acl: true}  # across hosts the default; certificates from `ardoise certs`
 ```
 
 The order of ``agents`` is the fixed order contributions are applied in.
@@ -87,6 +92,24 @@ class DeviceEntry(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
 class RecordEntry(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     enabled: bool = True
     path: str = "{out}/{run}.mcap"  # {out}: the run's output folder, {run}: the run id
+    host: str | None = None  # multi-host runs: where the recorder runs (default: the sim's host)
+
+
+class HostEntry(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    """A machine of a multi-host run: its launcher runs a zenoh router on ``address:port``."""
+
+    address: str  # the address the other hosts reach it on (an IP or a DNS name)
+    port: int = 7447
+
+
+class SecurityEntry(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
+    """TLS, user/password authentication and least-privilege access control (``bus/security.py``)."""
+
+    tls: bool = True
+    auth: bool = True
+    acl: bool = True
+    certs: str = "certs"  # the folder `ardoise certs` wrote (ca.pem, <host>.pem, <host>.key), relative to the launch file
+    secrets: str | None = None  # the users' passwords file (default: <certs>/users.txt)
 
 
 class FmuEntry(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
@@ -119,6 +142,9 @@ class LaunchSpec(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     physics: PhysicsEntry | None = None
     record: RecordEntry = RecordEntry()
     bus: BusConfig | None = None
+    hosts: dict[str, HostEntry] = {}
+    sim_host: str | None = None
+    security: SecurityEntry | None = None  # None: on across hosts, off on one machine
 
 
 class Launch(msgspec.Struct, frozen=True):
@@ -174,6 +200,40 @@ def _check(spec: LaunchSpec, source: str, lines: dict) -> None:
             raise err(("devices", i, "lockstep"), f"a live {d.kind} device cannot be lockstep (only {', '.join(PLAYERS)} can)")
     if spec.physics is not None:
         physics_spec.check(spec.physics, spec.tick_hz, spec.devices, err)
+    _check_hosts(spec, err)
+
+
+def _check_hosts(spec: LaunchSpec, err) -> None:  # type: ignore[no-untyped-def]
+    names = list(spec.hosts)
+    for name, h in spec.hosts.items():
+        if not set(name) <= _NAME_OK or not name:
+            raise err(("hosts", name), f"a host name must be letters, digits, '-' or '_', got {name!r}")
+        if not 0 < h.port < 65536:
+            raise err(("hosts", name, "port"), f"must be a TCP port 1..65535, got {h.port}")
+    expected = f"one of the hosts declared under hosts: ({', '.join(names)})" if names else "no host: this launch file declares no hosts"
+    placed = [(("sim_host",), spec.sim_host), (("record", "host"), spec.record.host)]
+    placed += [(("agents", i, "host"), a.host) for i, a in enumerate(spec.agents)]
+    placed += [(("devices", i, "host"), d.host) for i, d in enumerate(spec.devices)]
+    for path, host in placed:
+        if host is not None and host not in spec.hosts:
+            raise err(path, f"unknown host {host!r}: expected {expected}")
+    if spec.hosts and spec.bus is not None:
+        raise err(("bus",), "a multi-host run's bus is its hosts' routers: give hosts or bus, not both")
+
+
+def placement(spec: LaunchSpec) -> dict[str, str]:
+    """Process name -> host, for a launch file with ``hosts`` (empty without)."""
+    if not spec.hosts:
+        return {}
+    sim = spec.sim_host or next(iter(spec.hosts))
+    out = {"sim": sim}
+    if spec.record.enabled:
+        out["recorder"] = spec.record.host or sim
+    for a in spec.agents:
+        out[a.name] = a.host or sim
+    for d in spec.devices:
+        out[d.name] = d.host or sim
+    return out
 
 
 def _absolute(path: str, base: Path) -> str:

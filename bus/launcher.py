@@ -23,6 +23,7 @@ from ardoise.bus import launch as launchfile
 from ardoise.bus.blackboard import Bus
 from ardoise.bus.group import Child, Group, python_argv
 from ardoise.bus.session import BusConfig, free_port
+from ardoise.errors import ArdoiseError
 
 
 @dataclass
@@ -75,24 +76,37 @@ def children_of(
     replay: Path | None = None,
     sim_bus_args: list[str] | None = None,
     view: Path | None = None,
+    bus_of: Callable[[str], list[str]] | None = None,
+    only: set[str] | None = None,
 ) -> list[Child]:
+    """The run's processes; ``bus_of(name)`` gives a process its own bus flags (multi-host
+    runs: its credentials), ``only`` keeps the processes placed on this host."""
     s = launch.spec
-    common = ["--launch-json", str(launch_json), *bus_args]
-    sim_common = ["--launch-json", str(launch_json), *(sim_bus_args if sim_bus_args is not None else bus_args)]
+
+    def flags(name: str) -> list[str]:
+        if bus_of is not None:
+            return bus_of(name)
+        return sim_bus_args if name == "sim" and sim_bus_args is not None else bus_args
+
+    def common(name: str) -> list[str]:
+        return ["--launch-json", str(launch_json), *flags(name)]
+
     env = {"PYTHONPATH": os.pathsep.join(p for p in (launch.base_dir, os.environ.get("PYTHONPATH", "")) if p)}
     kids: list[Child] = []
+    sim_args = ["--replay", str(replay)] if replay else []
+    kids.append(Child("sim", python_argv("sim", *common("sim"), *sim_args), env=env, essential=True))
     if recording is not None:
         extra = ["--replay-of", str(replay)] if replay else []
-        kids.append(Child("recorder", python_argv("record", *common, "--out", str(recording), *extra), env=env))
+        kids.append(Child("recorder", python_argv("record", *common("recorder"), "--out", str(recording), *extra), env=env))
     if view is not None:  # the Rerun view, rate-limited, into an .rrd (ardoise view --run)
-        kids.append(Child("view", python_argv("view", "--run", launch.run_id, *bus_args, "--rrd", str(view)), env=env))
+        kids.append(Child("view", python_argv("view", "--run", launch.run_id, *flags("view"), "--rrd", str(view)), env=env))
     for a in s.agents:
-        kids.append(Child(a.name, python_argv("agent", a.name, *common), a.restart, a.max_restarts, env))
+        kids.append(Child(a.name, python_argv("agent", a.name, *common(a.name)), a.restart, a.max_restarts, env))
     if replay is None:
         for d in s.devices:
-            kids.append(Child(d.name, python_argv("device", d.name, *common), d.restart, d.max_restarts, env))
-    sim_args = ["--replay", str(replay)] if replay else []
-    kids.insert(0, Child("sim", python_argv("sim", *sim_common, *sim_args), env=env, essential=True))
+            kids.append(Child(d.name, python_argv("device", d.name, *common(d.name)), d.restart, d.max_restarts, env))
+    if only is not None:
+        kids = [k for k in kids if k.name in only]
     return kids
 
 
@@ -104,11 +118,23 @@ def run(
     quiet: bool = False,
     stop_event: threading.Event | None = None,
     view: bool = False,
+    host: str | None = None,
+    run_id: str | None = None,
 ) -> LaunchResult:
     """Run ``launch`` to its end; ``recording`` defaults to the launch file's record path.
 
     The sim starts first; once it listens, the launcher joins the bus and starts
-    the recorder, the agents and the devices."""
+    the recorder, the agents and the devices. A launch file with ``hosts`` (or
+    ``security``) runs this machine's share, ``host`` (``bus/host_launch.py``); a
+    replay always runs on this machine alone."""
+    from ardoise.bus import hosts
+
+    if replay is None and hosts.distributed(launch.spec):
+        from ardoise.bus import host_launch
+
+        return host_launch.run(launch, host, out_dir, recording, quiet, stop_event, view, run_id)
+    if host is not None and replay is None:
+        raise ArdoiseError(f"--host {host}: {launch.source} declares no hosts (a one-machine run)")
     out_dir.mkdir(parents=True, exist_ok=True)
     run_dir = out_dir / launch.run_id
     run_dir.mkdir(parents=True, exist_ok=True)

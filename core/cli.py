@@ -89,10 +89,11 @@ def cmd_launch(args: argparse.Namespace) -> int:
     if overrides:
         launch = msgspec.structs.replace(launch, spec=msgspec.structs.replace(launch.spec, **overrides))
     out_dir = Path(args.out)
-    recording = Path(args.record) if args.record else None
-    if recording is None and launch.spec.record.enabled:
-        recording = launchfile.recording_path(launch, out_dir)
-    result = launcher.run(launch, out_dir, recording=recording, quiet=args.quiet, view=args.view)
+    recording = Path(args.record) if args.record else None  # default: the launch file's record path, with the run id
+    result = launcher.run(launch, out_dir, recording=recording, quiet=args.quiet, view=args.view, host=args.host, run_id=args.run_id)
+    if args.host is not None and launchfile.placement(launch.spec).get("sim") != args.host:  # another host than the sim's: no outcome here
+        print(f"\nhost {args.host}: its share of the run ended, exit code {result.code}" + (f" ({'; '.join(result.failures)})" if result.failures else ""))
+        return result.code
     report = None if args.no_report else _write_report(result)
     _print_outcome(result, print, report)
     if args.require_goal and not (result.outcome or {}).get("reached"):
@@ -261,7 +262,15 @@ def build_parser() -> argparse.ArgumentParser:
         sp.add_argument("--connect", action="append", default=None, metavar="ENDPOINT", help="join an existing zenoh router or peer instead")
         sp.add_argument("--bus-config", default=None, metavar="FILE", help="a zenoh JSON5 configuration file for every process")
         sp.add_argument("--view", action="store_true", help="also run the Rerun view (rate-limited) into <out>/<run-id>/view.rrd")
+        sp.add_argument("--host", default=None, metavar="NAME", help="a launch file with hosts: start this machine's share")
+        sp.add_argument("--run-id", default=None, metavar="ID", help="--host on another host than the sim's: join this run (default: the one the sim's host announces)")
         sp.set_defaults(func=cmd_launch)
+
+    sp = sub.add_parser("certs", help="write a launch file's TLS certificates and users' passwords (multi-host security)")
+    sp.add_argument("file", help="launch .yaml file (or built-in scenario)")
+    sp.add_argument("--out", default=None, metavar="DIR", help="where (default: the launch file's security.certs folder)")
+    sp.add_argument("--days", type=int, default=365, help="validity of the certificates (default: 365)")
+    sp.set_defaults(func=cmd_certs)
 
     sp = sub.add_parser("info", help="summarise a recording")
     sp.add_argument("file")

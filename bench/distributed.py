@@ -1,0 +1,132 @@
+"""Multi-host tick rate: agents split over two namespaced hosts against all on one host, side by side.
+
+Two Linux network namespaces joined by a veth pair stand for two machines (root and
+iproute2 needed; the bench makes and removes them). The same lockstep run (N idle
+agents, recording on) is launched, interleaved, ``--repeat`` times as:
+
+* **one machine**: the default one-machine launch (zenoh peers, the sim as hub), in host a;
+* **one host, routed**: a launch file with one host: the router and clients of a multi-host
+  run, all in host a;
+* **two hosts**: half the agents on host b, over the veth link; security off, and on
+  (mutual TLS between the routers, user/password, access control; the default across hosts).
+
+It prints ticks per second (the sim's own measurement of its run loop) and the ratios
+two hosts / one host. Then, unless ``--no-view``, the live view's cost on tick rate
+(``bench/view_cost.py``). The machine is shared and noisy: compare ratios within one run.
+
+Run: ``sudo python bench/distributed.py`` (as root).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from tests.integration.netns import TwoHosts, skip_reason  # noqa: E402
+
+SCENE = """
+name: bench
+leader: body
+bodies:
+  - {name: body, shape: {type: sphere, radius: 0.1}, position: [0.0, 0.0, 0.0], static: false}
+target: {position: [100.0, 0.0, 0.0], tolerance_m: 0.01}
+"""
+
+
+def _launch(folder: Path, hosts: TwoHosts | None, n: int, ticks: int, split: bool, security: str | None) -> Path:
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "scene.yaml").write_text(SCENE)
+    lines = [f"run: dist\nmode: lockstep\nmax_ticks: {ticks}\nscene: scene.yaml\nstop_on_goal: false\nrecord: {{enabled: true}}"]
+    if hosts is not None:
+        lines.append(f"hosts:\n  a: {{address: {hosts.a.address}}}" + (f"\n  b: {{address: {hosts.b.address}}}" if split else "") + "\nsim_host: a")
+        if security is not None:
+            lines.append(f"security: {security}")
+    agents = []
+    for i in range(n):
+        host = ", host: b" if split and i % 2 == 1 else ""
+        agents.append(f"  - {{name: a{i}, kind: idle{host}}}")
+    lines.append("agents:\n" + "\n".join(agents))
+    path = folder / "launch.yaml"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def _ticks_per_s(log: str) -> float:
+    m = re.search(r"OUTCOME (\{.*\})", log)
+    if not m:
+        raise RuntimeError("the run printed no outcome:\n" + log[-3000:])
+    return float(json.loads(m.group(1))["ticks_per_s"])
+
+
+def one_run(hosts: TwoHosts, folder: Path, n: int, ticks: int, shape: str) -> float:
+    """ticks/s of one run of ``shape``: machine, routed, two, two-secure."""
+    split = shape.startswith("two")
+    security = {"machine": None, "routed": "{tls: false, auth: false, acl: false}", "two": "{tls: false, auth: false, acl: false}", "two-secure": "{tls: true, auth: true, acl: true}"}[shape]
+    path = _launch(folder / shape, None if shape == "machine" else hosts, n, ticks, split, security)
+    if shape == "two-secure" and not (folder / shape / "certs").exists():
+        subprocess.run([sys.executable, "-m", "ardoise.cli", "certs", str(path)], check=True, capture_output=True)
+    out = folder / shape / "runs"
+    host_flag = [] if shape == "machine" else ["--host", "a"]
+    b = None
+    if split:
+        b = subprocess.Popen(hosts.b.ardoise("launch", str(path), "--host", "b", "--out", str(out), "--quiet"), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        p = subprocess.run(hosts.a.ardoise("launch", str(path), *host_flag, "--out", str(out), "--no-report"), capture_output=True, text=True, timeout=600)
+    finally:
+        if b is not None:
+            try:
+                b.wait(timeout=60)
+            except subprocess.TimeoutExpired:
+                b.kill()
+    return _ticks_per_s(p.stdout + p.stderr)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__)
+    p.add_argument("--ticks", type=int, default=3000)
+    p.add_argument("--agents", type=int, default=6)
+    p.add_argument("--repeat", type=int, default=3, help="interleaved repetitions; the median of each is kept")
+    p.add_argument("--no-view", action="store_true", help="skip the live view's cost")
+    args = p.parse_args(argv)
+    reason = skip_reason()
+    if reason is not None:
+        print(f"distributed bench not run: {reason}")
+        return 2
+    shapes = ["machine", "routed", "two", "two-secure"]
+    hosts = TwoHosts(f"bd{os.getpid() % 100000}", 30 + os.getpid() % 200).create()
+    figures: dict[str, list[float]] = {s: [] for s in shapes}
+    try:
+        folder = Path(tempfile.mkdtemp(prefix="ardoise-bench-dist-"))
+        for _ in range(args.repeat):  # interleaved, so that machine noise hits every shape alike
+            for s in shapes:
+                figures[s].append(one_run(hosts, folder, args.agents, args.ticks, s))
+    finally:
+        hosts.remove()
+    med = {s: sorted(v)[len(v) // 2] for s, v in figures.items()}
+    print(f"lockstep ticks/s, {args.agents} idle agents ({args.agents // 2} on host b when split), {args.ticks} ticks, recording on, median of {args.repeat}")
+    print(f"{'shape':<34} {'ticks/s':>8} {'/machine':>9} {'/routed':>8}")
+    labels = {"machine": "one machine (peers, sim as hub)", "routed": "one host through its router", "two": "two hosts, security off", "two-secure": "two hosts, TLS + auth + ACL"}
+    for s in shapes:
+        print(f"{labels[s]:<34} {med[s]:>8.0f} {med[s] / med['machine']:>9.2f} {med[s] / med['routed']:>8.2f}")
+    result = {"ticks_per_s": med, "all": figures}
+    if not args.no_view:
+        from bench.view_cost import measure
+
+        view = measure(args.ticks, args.repeat)
+        result["view"] = view
+        print("live view:", json.dumps(view))
+    print(json.dumps(result))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,196 @@
+"""``ardoise launch <file> --host <name>``: one host's share of a multi-host run.
+
+The launcher opens the host's router (``bus/hosts.py``), then starts the processes
+placed on this host as clients of it. On the sim's host (the primary) it makes the
+run id and announces it with a liveliness token; the other hosts find the run
+through the primary's router (or are given ``--run-id``). The primary's launcher
+ends when the sim ends, as on one machine; another host's ends when its processes
+have ended with the run (they stop at the sim's stop tick), or when the run's
+outcome is published and they linger, or on Ctrl-C.
+"""
+
+from __future__ import annotations
+
+import json
+import signal
+import threading
+import time
+from pathlib import Path
+
+import msgspec
+import zenoh
+
+from ardoise.bus import hosts as hosts_mod
+from ardoise.bus import keys
+from ardoise.bus import launch as launchfile
+from ardoise.bus import security
+from ardoise.bus.blackboard import Bus
+from ardoise.bus.group import Group
+from ardoise.bus.session import BusConfig
+from ardoise.errors import ArdoiseError
+
+DISCOVER_S = 60.0  # how long another host waits for the primary's run to appear
+
+
+def launcher_name(host: str) -> str:
+    return f"launcher-{host}"
+
+
+def discover_run(launch: launchfile.Launch, host: str, deadline_s: float = DISCOVER_S) -> str:
+    """The id of the run of this launch file that the sim's host is running now."""
+    spec = launch.spec
+    hosts = hosts_mod.hosts_of(spec)
+    primary = hosts_mod.placement(spec)["sim"]
+    sec = hosts_mod.security_of(spec)
+    tls = sec is not None and sec.tls
+    conf = BusConfig(mode="client", listen=[], connect=[hosts_mod.endpoint(hosts[primary], tls)])
+    fragment: dict = {}
+    if sec is not None:
+        secrets = security.Secrets.load(launch)
+        fragment = security.client_config(security.router_user(host), sec, secrets)
+        if tls:
+            ca, cert, key = secrets.host_files(host)
+            fragment.setdefault("transport", {})["link"] = {"tls": {"root_ca_certificate": str(ca), "connect_certificate": str(cert), "connect_private_key": str(key), "enable_mtls": True, "verify_name_on_connect": True}}
+    end = time.monotonic() + deadline_s
+    pattern = f"{keys.PREFIX}/*/alive/{launcher_name(primary)}"
+    last_error = "no answer"
+    while time.monotonic() < end:
+        try:
+            zc = _with(conf, fragment)
+            session = zenoh.open(zc)
+        except Exception as exc:  # noqa: BLE001 - the primary's router is not up yet: retry
+            last_error = str(exc)
+            threading.Event().wait(0.5)
+            continue
+        try:
+            found = set()
+            for reply in session.liveliness().get(pattern, timeout=2.0):
+                if reply.ok is not None:
+                    run = str(reply.ok.key_expr).split("/")[1]
+                    if run.startswith(f"{spec.run}-"):
+                        found.add(run)
+        finally:
+            session.close()
+        if len(found) == 1:
+            return found.pop()
+        if len(found) > 1:
+            raise ArdoiseError(f"host {host}: several runs of {spec.run!r} on {primary}: {', '.join(sorted(found))}; give --run-id")
+        threading.Event().wait(0.3)
+    raise ArdoiseError(f"host {host}: no run of {spec.run!r} announced by host {primary} at {hosts_mod.endpoint(hosts[primary], tls)} within {deadline_s:g} s ({last_error}); start its launcher, or give --run-id")
+
+
+def _with(conf: BusConfig, fragment: dict) -> zenoh.Config:
+    from ardoise.bus.session import zenoh_config
+
+    zc = zenoh_config(conf)
+    for path, value in _flatten(fragment):
+        zc.insert_json5(path, json.dumps(value))
+    return zc
+
+
+def _flatten(d: dict, prefix: str = "") -> list[tuple[str, object]]:
+    out: list[tuple[str, object]] = []
+    for k, v in d.items():
+        path = f"{prefix}/{k}" if prefix else k
+        if isinstance(v, dict) and k not in ("access_control",):
+            out += _flatten(v, path)
+        else:
+            out.append((path, v))
+    return out
+
+
+def run(launch: launchfile.Launch, host: str | None, out_dir: Path, recording: Path | None, quiet: bool, stop_event: threading.Event | None, view: bool, run_id: str | None):  # type: ignore[no-untyped-def]
+    from ardoise.bus.launcher import LaunchResult, children_of
+
+    spec = launch.spec
+    hosts = hosts_mod.hosts_of(spec)
+    if host is None:
+        if spec.hosts:
+            raise ArdoiseError(f"{launch.source} places processes on hosts {', '.join(spec.hosts)}: give --host NAME (this machine's share)")
+        host = hosts_mod.LOCAL
+    if host not in hosts:
+        raise ArdoiseError(f"--host {host}: not a host of {launch.source} (expected one of {', '.join(hosts)})")
+    primary = hosts_mod.placement(spec)["sim"] == host
+    if run_id is None and not primary:
+        run_id = discover_run(launch, host)
+    if run_id is not None:
+        launch = msgspec.structs.replace(launch, run_id=run_id)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    run_dir = out_dir / launch.run_id
+    run_dir.mkdir(parents=True, exist_ok=True)
+    launch_json = run_dir / "launch.json"
+    launch_json.write_bytes(launchfile.to_json(launch))
+    plan = hosts_mod.plan(launch, host, run_dir, view=view and primary)
+    if "recorder" not in plan.local:
+        recording = None
+    elif recording is None:
+        recording = launchfile.recording_path(launch, out_dir)
+    if recording is not None:
+        recording.parent.mkdir(parents=True, exist_ok=True)
+    lines: list[str] = []
+    out = (lambda line: lines.append(line)) if quiet else None
+    stop = stop_event or threading.Event()
+    t0 = time.monotonic()
+    kids = children_of(
+        launch, launch_json, [], recording, view=run_dir / "view.rrd" if (view and primary) else None,
+        bus_of=lambda name: plan.child_configs[name].to_args() if name in plan.child_configs else [], only=set(plan.local),
+    )
+    group = Group(kids, out=out)
+    group.say(f"host {host}: router on {', '.join(plan.router.listen)}" + (f", linked to {', '.join(plan.router.connect)}" if plan.router.connect else "") + f"; run {launch.run_id}; here: {', '.join(plan.local) or 'nothing'}")
+    outcome: dict = {}
+    ended = threading.Event()
+    with Bus(plan.router, launch.run_id, launcher_name(host)) as bus:
+        bus.declare_alive()  # the run's announcement (another host finds the run id through it)
+        if not primary:
+            bus.subscribe(keys.OUTCOME, lambda *_: ended.set())
+
+        def on_line(name: str, line: str) -> None:
+            if name == "sim" and line.startswith("OUTCOME "):
+                outcome.update(json.loads(line[len("OUTCOME ") :]))
+
+        group.on_line = on_line
+        previous = {}
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                previous[sig] = signal.signal(sig, lambda *_: stop.set())
+        finished = threading.Event()
+
+        def linger() -> None:  # another host: the run ended; its processes stop at the stop tick, or are stopped
+            if ended.wait() and not finished.is_set():
+                if not finished.wait(10.0):
+                    stop.set()
+
+        try:
+            if not plan.local:
+                group.say(f"host {host}: no process placed here")
+            else:
+                group.start()
+                names = list(group.children)
+                threading.Thread(target=linger, daemon=True).start()
+
+                def report_alive() -> None:
+                    missing = bus.wait_alive(names, 60.0, cancel=finished)
+                    if missing:
+                        group.say(f"not alive after 60 s: {', '.join(sorted(missing))}")
+                    else:
+                        group.started.set()
+                        group.say(f"all {len(names)} processes of host {host} alive")
+
+                threading.Thread(target=report_alive, daemon=True).start()
+                group.wait(stop)
+        finally:
+            finished.set()
+            for sig, h in previous.items():
+                signal.signal(sig, h)
+    sim = group.children.get("sim")
+    if sim is not None:
+        code = sim.returncode if sim.returncode is not None else 1
+    else:
+        code = 0
+    if code == 0 and group.failures:
+        code = 1
+    if stop.is_set() and code == 0 and not ended.is_set():
+        code = 130
+    for f in group.failures:
+        group.say(f"failed: {f}")
+    return LaunchResult(code, outcome or None, recording, list(group.failures), time.monotonic() - t0, list(group.lines), group.pids())

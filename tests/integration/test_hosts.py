@@ -1,0 +1,135 @@
+"""A run split over two hosts (network namespaces joined by veth), secured, with its link cut mid-run.
+
+    host a: router, sim, recorder, operator ══ TLS ══ host b: router, repulsion, attraction, spacemouse
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+from ardoise.recordings.mcapfile import read
+from tests.integration.conftest import TRAP, cli
+from tests.integration.netns import TwoHosts, launch_yaml, skip_reason
+
+pytestmark = pytest.mark.timeout(300)
+
+_REASON = skip_reason()
+if _REASON is not None:
+    pytest.skip(_REASON, allow_module_level=True)
+
+BODY = """run: twohosts
+mode: lockstep
+tick_hz: 100
+max_ticks: MAX_TICKS
+stop_on_goal: STOP
+deadline_s: 0.3
+stall_timeout_s: 60
+scene: TRAP/scene.yaml
+agents:
+  - {name: repulsion, kind: repulsion, rate: 1, params: {margin_m: 0.03}, host: b}
+  - {name: attraction, kind: attraction, rate: 2, host: b}
+  - {name: operator, kind: operator, rate: 3, params: {device: spacemouse}}
+devices:
+  - {name: spacemouse, kind: track, file: TRAP/operator.csv, host: b}
+""".replace("TRAP", str(TRAP))
+
+
+def body(max_ticks: int, stop: bool) -> str:
+    return BODY.replace("MAX_TICKS", str(max_ticks)).replace("STOP", "true" if stop else "false")
+
+
+@pytest.fixture
+def hosts():
+    tag = f"ard{os.getpid() % 100000}"
+    h = TwoHosts(tag, 20 + os.getpid() % 200).create()
+    try:
+        yield h
+    finally:
+        h.remove()
+
+
+def _start(argv: list[str], log: Path) -> subprocess.Popen:
+    return subprocess.Popen(argv, stdout=open(log, "w"), stderr=subprocess.STDOUT, text=True)
+
+
+def _wait_for(predicate, deadline_s: float, what: str) -> None:  # type: ignore[no-untyped-def]
+    end = time.monotonic() + deadline_s
+    while not predicate():
+        if time.monotonic() > end:
+            raise AssertionError(f"not within {deadline_s} s: {what}")
+        threading.Event().wait(0.05)
+
+
+def _run_two(hosts: TwoHosts, launch: Path, tmp: Path, rec: Path, during=None) -> tuple[str, str]:  # type: ignore[no-untyped-def]
+    """Both hosts' launchers (b first: it waits for a's run); returns their logs."""
+    b = _start(hosts.b.ardoise("launch", str(launch), "--host", "b", "--out", str(tmp / "out_b")), tmp / "b.log")
+    a = _start(hosts.a.ardoise("launch", str(launch), "--host", "a", "--out", str(tmp / "out_a"), "--record", str(rec), "--no-report"), tmp / "a.log")
+    try:
+        if during is not None:
+            during(a)
+        a.wait(timeout=240)
+        b.wait(timeout=60)
+    finally:
+        for p in (a, b):
+            if p.poll() is None:
+                p.kill()
+    la, lb = (tmp / "a.log").read_text(), (tmp / "b.log").read_text()
+    assert a.returncode == 0, la
+    assert b.returncode == 0, lb
+    return la, lb
+
+
+def test_a_run_over_two_hosts_reaches_its_goal_and_replays_bit_exact_on_one(hosts: TwoHosts, tmp_path: Path) -> None:
+    launch = launch_yaml(tmp_path / "run", hosts, body(1500, True))
+    assert cli("certs", str(launch)).returncode == 0
+    rec = tmp_path / "two.mcap"
+    la, lb = _run_two(hosts, launch, tmp_path, rec)
+    assert f"router on tls/{hosts.a.address}:7447" in la and "here: sim, recorder, operator" in la
+    assert "here: repulsion, attraction, spacemouse" in lb
+    outcome = json.loads(read(rec).topic("run/outcome")[0].payload)
+    assert outcome["reached"] is True
+    writers = {json.loads(r.payload)["agent"] for r in read(rec).topic("agent/repulsion/info")}
+    assert writers == {"repulsion"}  # the agent on host b announced itself through the routers
+    p = cli("replay", str(rec), "--verify", "--out", str(tmp_path / "replay"))  # on this machine alone
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert "identical" in p.stdout
+
+
+def test_the_link_cut_mid_run_holds_the_barrier_and_loses_nothing(hosts: TwoHosts, tmp_path: Path) -> None:
+    """The veth link goes down for 3 s mid-run: the lockstep master waits at the barrier (a stall
+    naming host b's agents is recorded), the run resumes when the link is back, every tick and every
+    due contribution is there, and the recording replays bit-exact."""
+    ticks = 2500
+    launch = launch_yaml(tmp_path / "run", hosts, body(ticks, False), security="{tls: false, auth: true, acl: false}")
+    assert cli("certs", str(launch)).returncode == 0
+    rec = tmp_path / "cut.mcap"
+
+    def cut(a: subprocess.Popen) -> None:
+        log = tmp_path / "a.log"
+        _wait_for(lambda: "processes of host a alive" in log.read_text() or a.poll() is not None, 90, "host a's processes alive")
+        _wait_for(lambda: (rec.exists() and rec.stat().st_size > 20_000) or a.poll() is not None, 90, "ticks being recorded")
+        assert a.poll() is None, log.read_text()
+        hosts.link(up=False)
+        try:
+            threading.Event().wait(3.0)  # the outage itself (not a synchronisation)
+        finally:
+            hosts.link(up=True)
+
+    _run_two(hosts, launch, tmp_path, rec, during=cut)
+    r = read(rec)
+    seen = [json.loads(x.payload)["tick"] for x in r.topic("tick")]
+    assert seen == list(range(len(seen))) and len(seen) >= ticks
+    stalls = [json.loads(x.payload) for x in r.topic("diag/stall")]
+    assert stalls, "the master did not wait at the barrier during the outage"
+    assert {"repulsion", "attraction"} & set(stalls[0]["waiting_for"])
+    repulsion = [json.loads(x.payload)["tick"] for x in r.topic("agent/repulsion/contribution")]
+    assert repulsion == list(range(len(repulsion))) and len(repulsion) >= ticks  # rate 1: one per tick, none lost
+    p = cli("replay", str(rec), "--verify", "--out", str(tmp_path / "replay"))
+    assert p.returncode == 0, p.stdout + p.stderr
