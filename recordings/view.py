@@ -4,8 +4,9 @@
 recording) and logs them to a :class:`rerun.RecordingStream` on two timelines, ``tick``
 (a sequence) and ``sim_time`` (the tick's sim time). It knows nothing of zenoh or of files.
 
-Entities (everything in metres, world Z up)::
+Entities (everything in metres, world Z up), laid out by the default :func:`blueprint`::
 
+    world                               ViewCoordinates: right-handed, Z up
     world/bodies/<body>                 Boxes3D / Cylinders3D / Ellipsoids3D / Mesh3D (static),
                                         Transform3D (static for static bodies, per tick for movable ones)
     world/bodies/<body>/base            an articulated body's base pose (Transform3D per tick)
@@ -31,6 +32,7 @@ from typing import Any
 
 import numpy as np
 import rerun as rr
+import rerun.blueprint as rrb
 
 from ardoise.bus import codec, keys
 from ardoise.bus import messages as m
@@ -70,6 +72,7 @@ class SceneView:
         self.trajectory: list[list[float]] = []
         self.segment = 0
         self.contacts: tuple[str, ...] | None = None
+        self.agents: dict[str, m.AgentControl] = {}  # as of the last control state
         self.logged = 0  # messages logged
         self.skipped = 0  # messages of keys the view does not show
 
@@ -134,6 +137,7 @@ class SceneView:
     def on_scene(self, scene: m.Scene) -> None:
         log = self.rec.log
         self.scene = scene
+        log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         for b in scene.bodies:
             path = f"{BODY}/{b.name}"
             colour = STATIC_COLOUR if b.static else MOVING_COLOUR
@@ -250,6 +254,7 @@ class SceneView:
         log = self.rec.log
         log("control/delta_pos", rr.Scalars(c.delta_pos))
         log("control/delta_or", rr.Scalars(c.delta_or))
+        self.agents = dict(c.agents)
         for name, a in c.agents.items():
             log(f"agents/{name}/rate", rr.Scalars(float(a.rate)))
             log(f"agents/{name}/paused", rr.Scalars(1.0 if a.paused else 0.0))
@@ -288,6 +293,25 @@ def cone_rays(eye: np.ndarray, axis: np.ndarray, half_angle: float, length: floa
     return rays + [[e.tolist() for e in ends + ends[:1]]]
 
 
+def blueprint() -> rrb.Blueprint:
+    """The default layout: the 3D scene (``world``, Z up) over most of the window, the collision
+    series beside it and the agents' and control's series in tabs under them; the side panels
+    folded away, the time panel reduced to its play bar."""
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Spatial3DView(name="scene", origin="world"),
+            rrb.Vertical(
+                rrb.TimeSeriesView(name="collision", origin="collision"),
+                rrb.Tabs(rrb.TimeSeriesView(name="agents", origin="agents"), rrb.TimeSeriesView(name="control", origin="control"), rrb.TextLogView(name="events", origin="/")),
+            ),
+            column_shares=[3, 1],
+        ),
+        rrb.BlueprintPanel(state="collapsed"),
+        rrb.SelectionPanel(state="collapsed"),
+        rrb.TimePanel(state="collapsed"),
+    )
+
+
 def recording_stream(application: str, recording_id: str) -> rr.RecordingStream:
     """A stream that logs no wall-clock timeline (the view's entities depend on the run only)."""
     rec = rr.RecordingStream(application, recording_id=recording_id)
@@ -304,7 +328,7 @@ def from_recording(path, rrd, application: str = "ardoise") -> SceneView:  # typ
     r = read(path)
     rec = recording_stream(application, r.run.get("run_id", Path(path).stem))
     Path(rrd).parent.mkdir(parents=True, exist_ok=True)
-    rec.save(str(rrd))
+    rec.save(str(rrd), default_blueprint=blueprint())
     view = SceneView(rec)
     scene = [x for x in r.records if x.topic == keys.SCENE.name]
     for x in scene + [x for x in r.records if x.topic != keys.SCENE.name]:  # the scene first: the rest refers to it

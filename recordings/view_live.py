@@ -1,10 +1,25 @@
 """``ardoise view --run <id> --connect <endpoint>``: watch a live run in Rerun.
 
-The bus callback never blocks and never logs to Rerun: it keeps the latest payload of
-each key (a conflating buffer, one slot per key, so bounded by the number of keys) and
-counts what it overwrote. A worker thread takes the buffer at most ``hz`` times per wall
-second and logs it through :class:`~ardoise.recordings.view.SceneView`, so intermediate
-poses are dropped rather than queued, and the run is never slowed down by the view.
+The view samples the run; it does not follow it message by message, so what it costs the
+run does not grow with the tick rate. At most ``hz`` times per wall second it asks the
+sim's store for the latest values it draws (zenoh queries, see :class:`SampleSchedule`):
+the tick, the poses and the collision status each time, the joints when the scene has an
+articulated body, the control state and the agents' memos twice a second. Between two
+samples the run sends the view nothing. The scene and the run's outcome, published once
+each, are subscribed to. A sample identical to the one last logged of its key is skipped:
+a paused run is not logged again and again.
+
+Contributions are not blackboard values and no store keeps them: a
+:class:`ContributionSampler` subscribes to them for a moment, takes one of each agent and
+unsubscribes, at most ``CONTRIBUTIONS_HZ`` times a second (declaring a subscriber costs
+every process of the run a routing update: at 30 Hz it cost a lockstep run about 9 % of its
+tick rate here, against about 2 % for the queries).
+
+Whatever arrives goes through a :class:`Conflator` (one slot per key, the latest wins) and
+is logged through :class:`~ardoise.recordings.view.SceneView`: the live view shows the run
+at ``hz`` and its trajectories are sampled at that rate (a recording's view has every
+tick). ``hz=0`` keeps the old way: every message subscribed, conflated and logged as fast
+as the view can, at a cost to the run that grows with its tick rate.
 
 Sinks: an ``.rrd`` file (``--rrd``) and/or a Rerun viewer (``--spawn``) started by this
 process, listening on 127.0.0.1 unless ``--bind`` says otherwise, with ``--memory-limit``
@@ -18,32 +33,45 @@ import shutil
 import subprocess
 import sys
 import threading
+import time
 from pathlib import Path
 
 import rerun as rr
 
 from ardoise.bus import keys
-from ardoise.recordings.view import SceneView, recording_stream
+from ardoise.recordings.view import SceneView, blueprint, recording_stream
 
 log = logging.getLogger("ardoise.view")
 
 MAX_KEYS = 4096  # the buffer's bound: a run with more distinct keys has the extra ones dropped
+QUERY_S = 1.0  # the longest wait for the store's answer to one sample [s]
+CONTRIBUTIONS_HZ = 1.0  # the most contribution samples a second (subscriptions) [1/s]
+SLOW_S = 0.5  # the control state and the memos change seldom: sampled at most this often [s]
+EVENTS = (keys.SCENE, keys.OUTCOME)  # published once a run: subscribed
 
 
 class Conflator:
-    """Latest payload per key, taken in batches. ``offer`` is safe from any thread and O(1)."""
+    """Latest payload per key, taken in batches. ``offer`` is safe from any thread and O(1).
+
+    A payload identical to the one last taken for its key is not offered again (counted as
+    ``unchanged``): sampling a paused run logs nothing new."""
 
     def __init__(self, max_keys: int = MAX_KEYS) -> None:
         self._lock = threading.Lock()
         self._pending: dict[str, bytes] = {}
+        self._taken: dict[str, bytes] = {}
         self._max_keys = max_keys
         self.received = 0
         self.dropped = 0  # overwritten before they were logged, or over the key bound
+        self.unchanged = 0  # the same bytes as the last taken of their key
         self.ended = threading.Event()  # run/outcome seen
 
     def offer(self, name: str, payload: bytes, _writer: str = "") -> None:
         with self._lock:
             self.received += 1
+            if self._taken.get(name) == payload:
+                self.unchanged += 1
+                return
             if name in self._pending:
                 self.dropped += 1
             elif len(self._pending) >= self._max_keys:
@@ -56,6 +84,10 @@ class Conflator:
     def take(self) -> list[tuple[str, bytes]]:
         with self._lock:
             items, self._pending = self._pending, {}
+            if len(self._taken) < self._max_keys:
+                self._taken.update(items)
+            else:
+                self._taken.update((k, v) for k, v in items.items() if k in self._taken)
         # the scene first (the rest refers to it), then the tick (it carries the sim time)
         order = {keys.SCENE.name: 0, keys.TICK.name: 1}
         return sorted(items.items(), key=lambda kv: order.get(kv[0], 2))
@@ -72,6 +104,99 @@ def drain(view: SceneView, buffer: Conflator) -> int:
     return n
 
 
+def query(bus, exprs: list[str], timeout_s: float = QUERY_S) -> list[tuple[str, bytes]]:  # type: ignore[no-untyped-def]
+    """The stored values on ``exprs`` (zenoh queries, all sent before any answer is read), as
+    ``(relative name, payload)``; nothing for a key no store holds."""
+    head = f"{keys.PREFIX}/{bus.run}/"
+    pending = [bus.session.get(e, timeout=timeout_s) for e in exprs]
+    out = []
+    for replies in pending:
+        for reply in replies:
+            s = reply.ok
+            if s is not None:
+                out.append((str(s.key_expr)[len(head) :], s.payload.to_bytes()))
+    return out
+
+
+class SampleSchedule:
+    """The key expressions one sample asks the store for: the tick, the poses and the collision
+    status each time; the joints while the scene may have an articulated body (not known yet,
+    or known to have one); the control state and the agents' memos at most every ``slow_s``."""
+
+    def __init__(self, run_id: str, slow_s: float = SLOW_S, clock=time.monotonic) -> None:  # type: ignore[no-untyped-def]
+        self.every = [k.expr(run_id) for k in (keys.TICK, keys.POSES, keys.COLLISION)]
+        self.joints = keys.JOINTS.expr(run_id)
+        self.slow = [keys.CONTROL.expr(run_id), keys.AGENT_MEMO.wildcard(run_id)]
+        self._slow_s, self._clock = slow_s, clock
+        self._slow_next = clock()
+
+    @property
+    def all(self) -> list[str]:
+        return self.every + [self.joints] + self.slow
+
+    def due(self, articulated: bool | None) -> list[str]:
+        """What to ask for now; ``articulated``: the scene has an articulated body (None: no scene yet)."""
+        exprs = list(self.every)
+        if articulated is not False:
+            exprs.append(self.joints)
+        now = self._clock()
+        if now >= self._slow_next:
+            exprs += self.slow
+            self._slow_next = now + self._slow_s
+        return exprs
+
+
+class ContributionSampler:
+    """The agents' contributions, sampled: at most ``hz`` times per second it subscribes to
+    them, keeps the first of each agent expected (not paused), and once it has them all, or
+    after ``wait_s``, unsubscribes. Between samples the agents send the view nothing.
+
+    Declaring a subscriber costs every process of the run a routing update, so the rate is low
+    (``CONTRIBUTIONS_HZ``). :meth:`step` never blocks: call it from the view's loop."""
+
+    def __init__(self, bus, buffer: Conflator, hz: float = 1.0, wait_s: float = 0.5, clock=time.monotonic) -> None:  # type: ignore[no-untyped-def]
+        self._bus, self._buffer, self._wait_s, self._clock = bus, buffer, wait_s, clock
+        self._period = 1.0 / hz if hz > 0 else float("inf")
+        self._expr = keys.CONTRIBUTION.wildcard(bus.run)
+        self._head = len(f"{keys.PREFIX}/{bus.run}/")
+        self._lock = threading.Lock()
+        self._wanted: set[str] = set()  # agents still to sample in the open window
+        self._sub = None
+        self._closes_at = 0.0
+        self._next = clock()
+        self.samples = 0  # windows opened
+
+    def _on_sample(self, sample) -> None:  # type: ignore[no-untyped-def]
+        name = str(sample.key_expr)[self._head :]
+        agent = keys.CONTRIBUTION.owner(name)
+        with self._lock:
+            if agent not in self._wanted:
+                return
+            self._wanted.discard(agent)
+        self._buffer.offer(name, sample.payload.to_bytes())
+
+    def step(self, expected: set[str]) -> None:
+        """Open a window when one is due and some agent is ``expected``; close the open one when complete or late."""
+        now = self._clock()
+        if self._sub is not None:
+            with self._lock:
+                done = not self._wanted
+            if done or now >= self._closes_at:
+                self.close()
+            return
+        if expected and now >= self._next:
+            with self._lock:
+                self._wanted = set(expected)
+            self._sub = self._bus.session.declare_subscriber(self._expr, self._on_sample)
+            self._closes_at, self._next = now + self._wait_s, now + self._period
+            self.samples += 1
+
+    def close(self) -> None:
+        if self._sub is not None:
+            self._sub.undeclare()
+            self._sub = None
+
+
 def viewer_executable() -> str:
     exe = Path(sys.executable).parent / "rerun"
     return str(exe) if exe.exists() else (shutil.which("rerun") or "rerun")
@@ -80,6 +205,15 @@ def viewer_executable() -> str:
 def spawn_viewer(port: int, bind: str, memory_limit: str) -> subprocess.Popen:
     """The native Rerun viewer as a child, its gRPC server on ``bind:port`` (loopback by default)."""
     return subprocess.Popen([viewer_executable(), "--port", str(port), "--bind", bind, "--memory-limit", memory_limit])
+
+
+def _articulated(view: SceneView) -> bool | None:
+    return None if view.scene is None else bool(view.models)
+
+
+def _active_agents(view: SceneView) -> set[str]:
+    """The agents that contribute now: not paused in the last control state logged."""
+    return {name for name, a in view.agents.items() if not a.paused}
 
 
 def run(bus_config, run_id: str, rrd: Path | None, spawn: bool, hz: float = 30.0, bind: str = "127.0.0.1", port: int = 9876, memory_limit: str = "25%", stop: threading.Event | None = None) -> int:  # type: ignore[no-untyped-def]
@@ -99,33 +233,54 @@ def run(bus_config, run_id: str, rrd: Path | None, spawn: bool, hz: float = 30.0
         sinks.append(rr.GrpcSink(f"rerun+http://{host}:{port}/proxy"))
     if not sinks:
         raise ValueError("nothing to show the run on: give --rrd FILE and/or --spawn")
-    rec.set_sinks(*sinks)
+    rec.set_sinks(*sinks, default_blueprint=blueprint())
     view = SceneView(rec)
     buffer = Conflator()
-    exprs = [f"{keys.PREFIX}/{run_id}/{name}" for name in (keys.SCENE.name, keys.POSES.name, keys.JOINTS.name, keys.COLLISION.name, keys.CONTROL.name, keys.TICK.name, keys.OUTCOME.name)]
-    exprs += [keys.CONTRIBUTION.wildcard(run_id), keys.AGENT_MEMO.wildcard(run_id)]
+    schedule = SampleSchedule(run_id)
+    events = [k.expr(run_id) for k in EVENTS]
     period = 1.0 / hz if hz > 0 else 0.0
     try:
         process.on_signals(stop.set)
     except ValueError:  # not the main thread (tests)
         pass
     with Bus(bus_config, run_id, "view") as bus:
-        bus.subscribe_exprs(exprs, buffer.offer)
-        for name, (payload, writer) in bus.query_latest().items():  # late join: the current blackboard
-            if SceneView.shows(name):
-                buffer.offer(name, payload, writer)
+        if hz > 0:
+            bus.subscribe_exprs(events, buffer.offer)
+            sampler: ContributionSampler | None = ContributionSampler(bus, buffer, hz=min(hz, CONTRIBUTIONS_HZ))
+        else:  # every message, as fast as the view can log them
+            bus.subscribe_exprs(events + schedule.all + [keys.CONTRIBUTION.wildcard(run_id)], buffer.offer)
+            sampler = None
+        for name, payload in query(bus, [keys.SCENE.expr(run_id)] + schedule.all):  # late join: the current blackboard
+            buffer.offer(name, payload)
         bus.declare_alive()
-        while not stop.is_set():
-            drain(view, buffer)
-            if buffer.ended.is_set():
+        began = due = time.monotonic()
+        cpu = time.process_time()  # this process's, every thread's (rerun's and zenoh's too)
+        samples = 0
+        try:
+            while not stop.is_set():
+                samples += 1
+                if sampler is not None:
+                    for name, payload in query(bus, schedule.due(_articulated(view))):
+                        buffer.offer(name, payload)
+                    sampler.step(_active_agents(view))
                 drain(view, buffer)
-                break
-            stop.wait(period)
+                if buffer.ended.is_set():
+                    if sampler is not None:  # the final state, while the sim still answers
+                        for name, payload in query(bus, schedule.all, timeout_s=0.2):
+                            buffer.offer(name, payload)
+                    break
+                due = max(due + period, time.monotonic()) if period else time.monotonic() + 0.001
+                stop.wait(max(0.0, due - time.monotonic()))
+        finally:
+            if sampler is not None:
+                sampler.close()
         drain(view, buffer)
+        took, cpu = time.monotonic() - began, time.process_time() - cpu
     rec.flush()
     rec.disconnect()
-    log.info("view of %s: %d messages received, %d logged, %d dropped (rate limit %g Hz)", run_id, buffer.received, view.logged, buffer.dropped, hz)
-    print(f"view: {buffer.received} messages received, {view.logged} logged, {buffer.dropped} dropped" + (f"; {rrd}" if rrd else ""))
+    log.info("view of %s: %d samples in %.1f s (rate limit %g Hz)", run_id, samples, took, hz)
+    print(f"view: {buffer.received} messages received, {view.logged} logged, {buffer.dropped} dropped, {buffer.unchanged} unchanged; "
+          f"{samples} samples in {took:.2f} s, {cpu:.2f} s of CPU" + (f"; {rrd}" if rrd else ""))
     if viewer is not None and viewer.poll() is None:
         print("view: the viewer stays open (close it to quit)")
     return 0

@@ -2,11 +2,13 @@
 
     ardoise run visibility|trap --record r.mcap ──▶ ardoise view r.mcap --rrd r.rrd ──▶ read back
     ardoise run visibility --view ──▶ <out>/<run-id>/view.rrd (the live, rate-limited view, one more child)
+    ardoise run trap --view: the live view samples the sim's store at 30 Hz, whatever the tick rate
 """
 
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -16,7 +18,7 @@ pytest.importorskip("rerun")
 from ardoise.recordings.mcapfile import read
 from ardoise.recordings.view import column_at, read_rrd
 
-from .conftest import cli
+from .conftest import cli, scenario_variant
 
 TICKS = 40
 
@@ -92,3 +94,24 @@ def test_launch_with_view_writes_the_live_view(tmp_path) -> None:
     ticks = set(column_at(e["/world/bodies/manikin/skin/capsules"], "Capsules3D:lengths"))
     run_ticks = {json.loads(r.payload)["tick"] for r in read(rec).topic("tick")}
     assert ticks and ticks <= run_ticks  # rate-limited: some of the run's ticks, none it did not have
+
+
+def test_the_live_view_samples_the_run_at_its_own_rate(tmp_path) -> None:
+    """The view asks for the latest state at most 30 times a second: what it receives and logs
+    is bounded by its samples, not by the run's ticks, and each agent's contributions are sampled."""
+    rec = tmp_path / "r.mcap"
+    launch = scenario_variant(tmp_path / "long", "trap", stop_on_goal=False, max_ticks=3000)  # seconds long: the view joins it running
+    p = cli("run", str(launch), "--out", str(tmp_path / "runs"), "--record", str(rec), "--no-report", "--view")
+    assert p.returncode == 0, p.stdout + p.stderr
+    line = re.search(r"\[view\] view: (\d+) messages received, (\d+) logged.*; (\d+) samples in ([\d.]+) s", p.stdout)
+    assert line, p.stdout
+    received, samples, took = int(line[1]), int(line[3]), float(line[4])
+    assert samples <= 30 * took + 2
+    assert received <= 12 * (samples + 2)  # a handful of keys a sample; subscribed, it would be several a tick
+    (rrd,) = (tmp_path / "runs").glob("*/view.rrd")
+    e = read_rrd(rrd)
+    logged = set(column_at(e["/world/bodies/bottle"], "Transform3D:translation"))
+    run_ticks = {json.loads(r.payload)["tick"] for r in read(rec).topic("tick")}
+    assert logged and logged <= run_ticks and len(logged) <= samples + 2
+    for a in ("repulsion", "attraction", "operator"):
+        assert f"/agents/{a}/translation" in e, a  # sampled contributions

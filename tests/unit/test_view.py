@@ -157,3 +157,109 @@ def test_conflator_keeps_the_latest_per_key_and_counts_drops() -> None:
     assert not c.ended.is_set()
     c.offer(keys.OUTCOME.name, b"o")
     assert c.ended.is_set()
+
+
+def test_conflator_skips_a_sample_identical_to_the_last_logged() -> None:
+    """Sampling a paused run offers the same bytes again: they are not logged twice."""
+    c = Conflator()
+    c.offer(keys.TICK.name, b"t1")
+    assert c.take() == [(keys.TICK.name, b"t1")]
+    c.offer(keys.TICK.name, b"t1")
+    assert c.take() == [] and c.unchanged == 1
+    c.offer(keys.TICK.name, b"t2")
+    assert c.take() == [(keys.TICK.name, b"t2")]
+    assert (c.received, c.dropped, c.unchanged) == (3, 0, 1)
+
+
+def _contribution(agent: str, tick: int) -> m.Contribution:
+    return m.Contribution(tick=tick, agent=agent, deltas={"motion/leader": m.Motion(translation=(0.01 * tick, 0.0, 0.0))})
+
+
+def test_sample_schedule_asks_for_the_slow_keys_twice_a_second_and_joints_only_when_needed() -> None:
+    from ardoise.recordings.view_live import SampleSchedule
+
+    now = [0.0]
+    s = SampleSchedule("r", slow_s=0.5, clock=lambda: now[0])
+    names = lambda exprs: [e.removeprefix(f"{keys.PREFIX}/r/") for e in exprs]  # noqa: E731
+    every = [keys.TICK.name, keys.POSES.name, keys.COLLISION.name]
+    slow = [keys.CONTROL.name, "agent/*/memo"]
+    assert names(s.due(None)) == every + [keys.JOINTS.name] + slow  # no scene yet: joints too
+    now[0] = 0.2
+    assert names(s.due(False)) == every  # no articulated body; the slow keys not due
+    now[0] = 0.5
+    assert names(s.due(True)) == every + [keys.JOINTS.name] + slow
+    assert sorted(names(s.all)) == sorted(every + [keys.JOINTS.name] + slow)
+
+
+class _Payload:
+    def __init__(self, data: bytes) -> None:
+        self._data = data
+
+    def to_bytes(self) -> bytes:
+        return self._data
+
+
+class _Sample:
+    """Stands in for a zenoh sample: a key expression and a payload."""
+
+    def __init__(self, key_expr: str, payload: bytes) -> None:
+        self.key_expr, self.payload = key_expr, _Payload(payload)
+
+
+class _Session:
+    """Stands in for a zenoh session: records the subscribers declared and undeclared."""
+
+    def __init__(self) -> None:
+        self.declared: list[tuple[str, object]] = []
+        self.undeclared = 0
+
+    def declare_subscriber(self, expr: str, callback):  # type: ignore[no-untyped-def]
+        self.declared.append((expr, callback))
+        session = self
+
+        class Sub:
+            def undeclare(self) -> None:
+                session.undeclared += 1
+
+        return Sub()
+
+
+class _Bus:
+    run = "r"
+
+    def __init__(self) -> None:
+        self.session = _Session()
+
+
+def test_contribution_sampler_takes_one_of_each_agent_then_unsubscribes() -> None:
+    """A window opens when due, keeps the first contribution of each expected agent, closes
+    once it has them all (or at wait_s), and the next one opens a period later."""
+    from ardoise.recordings.view_live import ContributionSampler
+
+    now = [0.0]
+    bus, buffer = _Bus(), Conflator()
+    s = ContributionSampler(bus, buffer, hz=1.0, wait_s=0.5, clock=lambda: now[0])
+    s.step(set())
+    assert bus.session.declared == []  # no agent to wait for: no window
+    s.step({"push", "pull"})
+    ((expr, deliver),) = bus.session.declared
+    assert expr == keys.CONTRIBUTION.wildcard("r")
+    head = f"{keys.PREFIX}/r/"
+    for agent, tick in (("push", 1), ("push", 2), ("idle", 2), ("pull", 3)):
+        deliver(_Sample(head + keys.CONTRIBUTION(agent).name, codec.encode(_contribution(agent, tick))))
+    assert [n for n, _p in buffer.take()] == [keys.CONTRIBUTION("push").name, keys.CONTRIBUTION("pull").name]
+    now[0] = 0.05
+    s.step({"push", "pull"})
+    assert bus.session.undeclared == 1  # complete: closed at the next step
+    now[0] = 0.5
+    s.step({"push", "pull"})
+    assert len(bus.session.declared) == 1  # not due before a period
+    now[0] = 1.0
+    s.step({"push", "pull"})
+    assert len(bus.session.declared) == 2
+    now[0] = 1.2
+    s.step({"push", "pull"})
+    assert bus.session.undeclared == 1  # still waiting, within wait_s
+    now[0] = 1.5
+    s.step({"push", "pull"})
+    assert bus.session.undeclared == 2 and s.samples == 2  # late: closed without them
