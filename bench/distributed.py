@@ -5,10 +5,13 @@ iproute2 needed; the bench makes and removes them). The same lockstep run (N idl
 agents, recording on) is launched, interleaved, ``--repeat`` times as:
 
 * **one machine**: the default one-machine launch (zenoh peers, the sim as hub), in host a;
-* **one host, routed**: a launch file with one host: the router and clients of a multi-host
-  run, all in host a;
-* **two hosts**: half the agents on host b, over the veth link; security off, and on
-  (mutual TLS between the routers, user/password, access control; the default across hosts).
+* **one host, routed**: a launch file with one host: the router and processes of a
+  multi-host run, all in host a;
+* **two hosts**: half the agents on host b, over the veth link;
+
+each with security off (the processes are peers meshed on their host, routed to the other
+host) and on (mutual TLS between the routers, user/password, access control, the default
+across hosts: the processes are clients of their host's router, which filters every message).
 
 It prints ticks per second (the sim's own measurement of its run loop) and the ratios
 two hosts / one host. Then, unless ``--no-view``, the live view's cost on tick rate
@@ -70,9 +73,10 @@ def _ticks_per_s(log: str) -> float:
 def one_run(hosts: TwoHosts, folder: Path, n: int, ticks: int, shape: str) -> float:
     """ticks/s of one run of ``shape``: machine, routed, two, two-secure."""
     split = shape.startswith("two")
-    security = {"machine": None, "routed": "{tls: false, auth: false, acl: false}", "two": "{tls: false, auth: false, acl: false}", "two-secure": "{tls: true, auth: true, acl: true}"}[shape]
+    off, on = "{tls: false, auth: false, acl: false}", "{tls: true, auth: true, acl: true}"
+    security = {"machine": None, "routed": off, "two": off, "routed-secure": on, "two-secure": on}[shape]
     path = _launch(folder / shape, None if shape == "machine" else hosts, n, ticks, split, security)
-    if shape == "two-secure" and not (folder / shape / "certs").exists():
+    if shape.endswith("-secure") and not (folder / shape / "certs").exists():
         subprocess.run([sys.executable, "-m", "ardoise.cli", "certs", str(path)], check=True, capture_output=True)
     out = folder / shape / "runs"
     host_flag = [] if shape == "machine" else ["--host", "a"]
@@ -96,12 +100,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--agents", type=int, default=6)
     p.add_argument("--repeat", type=int, default=3, help="interleaved repetitions; the median of each is kept")
     p.add_argument("--no-view", action="store_true", help="skip the live view's cost")
+    p.add_argument("--view-ticks", type=int, default=20000, help="ticks of each run of the view's cost (longer: steadier)")
+    p.add_argument("--shapes", default="machine,routed,two,routed-secure,two-secure", help="which layouts (comma-separated)")
     args = p.parse_args(argv)
     reason = skip_reason()
     if reason is not None:
         print(f"distributed bench not run: {reason}")
         return 2
-    shapes = ["machine", "routed", "two", "two-secure"]
+    shapes = [s for s in ["machine", "routed", "two", "routed-secure", "two-secure"] if s in args.shapes.split(",")]
     hosts = TwoHosts(f"bd{os.getpid() % 100000}", 30 + os.getpid() % 200).create()
     figures: dict[str, list[float]] = {s: [] for s in shapes}
     try:
@@ -113,15 +119,19 @@ def main(argv: list[str] | None = None) -> int:
         hosts.remove()
     med = {s: sorted(v)[len(v) // 2] for s, v in figures.items()}
     print(f"lockstep ticks/s, {args.agents} idle agents ({args.agents // 2} on host b when split), {args.ticks} ticks, recording on, median of {args.repeat}")
-    print(f"{'shape':<34} {'ticks/s':>8} {'/machine':>9} {'/routed':>8}")
-    labels = {"machine": "one machine (peers, sim as hub)", "routed": "one host through its router", "two": "two hosts, security off", "two-secure": "two hosts, TLS + auth + ACL"}
+    print(f"{'shape':<40} {'ticks/s':>8} {'/machine':>9} {'/one host, same security':>25}")
+    labels = {"machine": "one machine (peers, sim as hub)", "routed": "one host, its router, security off", "two": "two hosts, security off",
+              "routed-secure": "one host, its router, TLS + auth + ACL", "two-secure": "two hosts, TLS + auth + ACL"}
+    same = {"two": "routed", "two-secure": "routed-secure"}
     for s in shapes:
-        print(f"{labels[s]:<34} {med[s]:>8.0f} {med[s] / med['machine']:>9.2f} {med[s] / med['routed']:>8.2f}")
+        base = med.get(same.get(s, s))
+        rel = f"{med[s] / base:>25.2f}" if base else f"{'':>25}"
+        print(f"{labels[s]:<40} {med[s]:>8.0f} {med[s] / med['machine'] if 'machine' in med else float('nan'):>9.2f} {rel}")
     result = {"ticks_per_s": med, "all": figures}
     if not args.no_view:
         from bench.view_cost import measure
 
-        view = measure(args.ticks, args.repeat)
+        view = measure(args.view_ticks, args.repeat)
         result["view"] = view
         print("live view:", json.dumps(view))
     print(json.dumps(result))

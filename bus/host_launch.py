@@ -182,6 +182,7 @@ def run(launch: launchfile.Launch, host: str | None, out_dir: Path, recording: P
             finished.set()
             for sig, h in previous.items():
                 signal.signal(sig, h)
+    hosts_mod.socket_path(launch.run_id, host).unlink(missing_ok=True)
     sim = group.children.get("sim")
     if sim is not None:
         code = sim.returncode if sim.returncode is not None else 1

@@ -59,6 +59,13 @@ def placement(spec: launchfile.LaunchSpec) -> dict[str, str]:
     return {}
 
 
+def socket_path(run_id: str, host: str) -> Path:
+    """The router's Unix socket for its host's processes (short: a socket path has at most 107 bytes)."""
+    import tempfile
+
+    return Path(tempfile.gettempdir()) / f"ardoise-{run_id}-{host}.sock"
+
+
 def endpoint(h: launchfile.HostEntry, tls: bool) -> str:
     return f"{'tls' if tls else 'tcp'}/{h.address}:{h.port}"
 
@@ -84,14 +91,22 @@ def plan(launch: launchfile.Launch, host: str, run_dir: Path, view: bool = False
     sec = security_of(spec)
     tls = sec is not None and sec.tls
     me = hosts[host]
-    local_endpoint = f"tcp/127.0.0.1:{free_port()}"
+    local_endpoint = f"tcp/127.0.0.1:{free_port()}"  # the host's own tools (panel, control, view) connect here
+    sock = socket_path(launch.run_id, host)
+    sock.unlink(missing_ok=True)
     listen = [endpoint(me, tls), local_endpoint] if spec.hosts else [local_endpoint, *([endpoint(me, tls)] if tls else [])]
+    listen.append(f"unixsock-stream/{sock}")  # the host's processes: a Unix socket is cheaper than loopback TCP
     connect = [endpoint(h, tls) for name, h in hosts.items() if name != host]
     local = [name for name, where in places.items() if where == host]
     if view:
         local.append("view")
     router_file = None
     child_files: dict[str, str | None] = {name: None for name in local}
+    # Secured, every process logs in to its router and every message passes it (the ACL is
+    # enforced there): the processes are clients. Unsecured, they are peers that mesh on the
+    # host's loopback (gossip) and reach the other hosts through the router: one hop less for
+    # local traffic.
+    peers = sec is None
     if sec is not None:
         secrets = security.Secrets.load(launch)
         access = access_mod.of_launch(launch)
@@ -101,5 +116,8 @@ def plan(launch: launchfile.Launch, host: str, run_dir: Path, view: bool = False
         for name in local:
             child_files[name] = str(security.write_config(run_dir / "bus" / f"{name}.json5", security.client_config(name, sec, secrets)))
     router = BusConfig(mode="router", listen=listen, connect=connect, config_file=router_file)
-    children = {name: BusConfig(mode="client", listen=[], connect=[local_endpoint], config_file=child_files[name]) for name in local}
+    if peers:
+        children = {name: BusConfig(mode="peer", listen=["tcp/127.0.0.1:0"], connect=[local_endpoint], config_file=child_files[name]) for name in local}
+    else:
+        children = {name: BusConfig(mode="client", listen=[], connect=[f"unixsock-stream/{sock}"], config_file=child_files[name]) for name in local}
     return HostPlan(host, router, local, local_endpoint, children, places["sim"] == host)

@@ -67,7 +67,7 @@ def secured(tmp_path_factory):  # type: ignore[no-untyped-def]
         _wait_for(lambda: "processes of host local alive" in log.read_text() or proc.poll() is not None, 90, "the secured run's processes alive")
         text = log.read_text()
         assert proc.poll() is None, text
-        m = re.search(r"router on (tcp/127\.0\.0\.1:\d+), (tls/127\.0\.0\.1:\d+); run (\S+);", text)
+        m = re.search(r"router on (tcp/127\.0\.0\.1:\d+), (tls/127\.0\.0\.1:\d+), unixsock-stream/\S+; run (\S+);", text)
         assert m, text
         yield {"tcp": m.group(1), "tls": m.group(2), "run": m.group(3), "passwords": passwords, "certs": tmp / "certs", "log": log, "proc": proc}
     finally:

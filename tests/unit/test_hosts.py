@@ -109,6 +109,14 @@ def test_a_host_plan_connects_the_routers_and_the_local_processes(tmp_path: Path
     assert plan.router.mode == "router" and plan.router.listen[0] == "tcp/10.0.0.2:7500"
     assert plan.router.connect == ["tcp/10.0.0.1:7447"]
     assert sorted(plan.local) == ["repulsion", "spacemouse"] and not plan.primary
-    assert plan.child_configs["repulsion"].mode == "client" and plan.child_configs["repulsion"].connect == [plan.local_endpoint]
+    # no security: the processes are peers, meshed on the host's loopback, through the router to the others
+    assert plan.child_configs["repulsion"].mode == "peer" and plan.child_configs["repulsion"].connect == [plan.local_endpoint]
+    secured = load(tmp_path, HEAD + AGENTS)
+    security.generate(secured, security.certs_dir(secured), list(access.of_launch(secured)))
+    plan = hosts.plan(secured, "b", tmp_path / "run2")
+    # secured: clients, so that the router authenticates them and every message passes its ACL
+    assert plan.child_configs["repulsion"].mode == "client"
+    assert plan.child_configs["repulsion"].connect == [f"unixsock-stream/{hosts.socket_path(secured.run_id, 'b')}"]
+    assert "tls/10.0.0.2:7500" in plan.router.listen and plan.router.connect == ["tls/10.0.0.1:7447"]
     with pytest.raises(SpecError, match="no host 'c'"):
         hosts.plan(launch, "c", tmp_path / "run")
