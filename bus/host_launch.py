@@ -1,7 +1,8 @@
 """``ardoise launch <file> --host <name>``: one host's share of a multi-host run.
 
 The launcher opens the host's router (``bus/hosts.py``), then starts the processes
-placed on this host as clients of it. On the sim's host (the primary) it makes the
+placed on this host, which join the bus through it (clients when the run is secured,
+peers meshed on the host's loopback otherwise). On the sim's host (the primary) it makes the
 run id and announces it with a liveliness token; the other hosts find the run
 through the primary's router (or are given ``--run-id``). The primary's launcher
 ends when the sim ends, as on one machine; another host's ends when its processes
@@ -166,7 +167,8 @@ def run(launch: launchfile.Launch, host: str | None, out_dir: Path, recording: P
             else:
                 group.start()
                 names = list(group.children)
-                threading.Thread(target=linger, daemon=True).start()
+                if not primary:
+                    threading.Thread(target=linger, daemon=True).start()
 
                 def report_alive() -> None:
                     missing = bus.wait_alive(names, 60.0, cancel=finished)
