@@ -68,6 +68,7 @@ class Group:
         self.aborted = False  # a child failed before the run started
         self.lines: list[tuple[str, str]] = []
         self.on_line: Callable[[str, str], None] | None = None
+        self.started_pids: dict[str, int] = {}  # name -> pid, as started (they are gone once the group has stopped)
 
     def say(self, text: str) -> None:
         self._out(f"[launch] {text}")

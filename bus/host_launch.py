@@ -13,7 +13,6 @@ outcome is published and they linger, or on Ctrl-C.
 from __future__ import annotations
 
 import json
-import signal
 import threading
 import time
 from pathlib import Path
@@ -101,7 +100,7 @@ def _flatten(d: dict, prefix: str = "") -> list[tuple[str, object]]:
 
 
 def run(launch: launchfile.Launch, host: str | None, out_dir: Path, recording: Path | None, quiet: bool, stop_event: threading.Event | None, view: bool, run_id: str | None):  # type: ignore[no-untyped-def]
-    from ardoise.bus.launcher import LaunchResult, children_of
+    from ardoise.bus.launcher import LaunchResult, catch_outcome, children_of, supervise
 
     spec = launch.spec
     hosts = hosts_mod.hosts_of(spec)
@@ -138,52 +137,23 @@ def run(launch: launchfile.Launch, host: str | None, out_dir: Path, recording: P
     )
     group = Group(kids, out=out)
     group.say(f"host {host}: router on {', '.join(plan.router.listen)}" + (f", linked to {', '.join(plan.router.connect)}" if plan.router.connect else "") + f"; run {launch.run_id}; here: {', '.join(plan.local) or 'nothing'}")
-    outcome: dict = {}
     ended = threading.Event()
     with Bus(plan.router, launch.run_id, launcher_name(host)) as bus:
         bus.declare_alive()  # the run's announcement (another host finds the run id through it)
-        if not primary:
-            bus.subscribe(keys.OUTCOME, lambda *_: ended.set())
-
-        def on_line(name: str, line: str) -> None:
-            if name == "sim" and line.startswith("OUTCOME "):
-                outcome.update(json.loads(line[len("OUTCOME ") :]))
-
-        group.on_line = on_line
-        previous = {}
-        if threading.current_thread() is threading.main_thread():
-            for sig in (signal.SIGINT, signal.SIGTERM):
-                previous[sig] = signal.signal(sig, lambda *_: stop.set())
+        outcome = catch_outcome(group)
         finished = threading.Event()
+        if not plan.local:
+            group.say(f"host {host}: no process placed here")
+        else:
+            if not primary:  # the run ended: this host's processes stop at the stop tick, or are stopped
+                bus.subscribe(keys.OUTCOME, lambda *_: ended.set())
 
-        def linger() -> None:  # another host: the run ended; its processes stop at the stop tick, or are stopped
-            if ended.wait() and not finished.is_set():
-                if not finished.wait(10.0):
-                    stop.set()
+                def linger() -> None:
+                    if ended.wait() and not finished.wait(10.0):
+                        stop.set()
 
-        try:
-            if not plan.local:
-                group.say(f"host {host}: no process placed here")
-            else:
-                group.start()
-                names = list(group.children)
-                if not primary:
-                    threading.Thread(target=linger, daemon=True).start()
-
-                def report_alive() -> None:
-                    missing = bus.wait_alive(names, 60.0, cancel=finished)
-                    if missing:
-                        group.say(f"not alive after 60 s: {', '.join(sorted(missing))}")
-                    else:
-                        group.started.set()
-                        group.say(f"all {len(names)} processes of host {host} alive")
-
-                threading.Thread(target=report_alive, daemon=True).start()
-                group.wait(stop)
-        finally:
-            finished.set()
-            for sig, h in previous.items():
-                signal.signal(sig, h)
+                threading.Thread(target=linger, daemon=True).start()
+            supervise(group, bus, stop, finished, f" of host {host}")
     hosts_mod.socket_path(launch.run_id, host).unlink(missing_ok=True)
     sim = group.children.get("sim")
     if sim is not None:
@@ -196,4 +166,4 @@ def run(launch: launchfile.Launch, host: str | None, out_dir: Path, recording: P
         code = 130
     for f in group.failures:
         group.say(f"failed: {f}")
-    return LaunchResult(code, outcome or None, recording, list(group.failures), time.monotonic() - t0, list(group.lines), group.pids())
+    return LaunchResult(code, outcome or None, recording, list(group.failures), time.monotonic() - t0, list(group.lines), group.started_pids)

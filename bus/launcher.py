@@ -68,6 +68,47 @@ def wait_listening(endpoint: str, deadline_s: float, alive: Callable[[], bool]) 
     return False
 
 
+def catch_outcome(group: Group) -> dict:
+    """The run's outcome, filled in when the sim prints it (``OUTCOME {json}``)."""
+    outcome: dict = {}
+
+    def on_line(name: str, line: str) -> None:
+        if name == "sim" and line.startswith("OUTCOME "):
+            outcome.update(json.loads(line[len("OUTCOME ") :]))
+
+    group.on_line = on_line
+    return outcome
+
+
+def supervise(group: Group, bus: Bus, stop: threading.Event, finished: threading.Event, what: str = "") -> None:
+    """Start the group's processes, say when they are all alive (liveliness, no sleeps), and
+    supervise them until the group ends or ``stop`` is set (Ctrl-C, SIGTERM); ``finished`` is
+    set on the way out."""
+    previous = {}
+    if threading.current_thread() is threading.main_thread():
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            previous[sig] = signal.signal(sig, lambda *_: stop.set())
+    try:
+        group.start()
+        group.started_pids = group.pids()
+        names = list(group.children)
+
+        def report_alive() -> None:
+            missing = bus.wait_alive(names, 60.0, cancel=finished)
+            if missing:
+                group.say(f"not alive after 60 s: {', '.join(sorted(missing))}")
+            else:
+                group.started.set()
+                group.say(f"all {len(names)} processes{what} alive")
+
+        threading.Thread(target=report_alive, daemon=True).start()
+        group.wait(stop)
+    finally:
+        finished.set()
+        for sig, h in previous.items():
+            signal.signal(sig, h)
+
+
 def children_of(
     launch: launchfile.Launch,
     launch_json: Path,
@@ -158,38 +199,9 @@ def run(
         group.stop()
         group.say(f"the sim did not listen on {endpoint}: " + " | ".join(sim.tail))
         return LaunchResult(sim.returncode or 1, None, recording, [f"sim: not listening on {endpoint}"], time.monotonic() - t0, list(group.lines))
-    finished = threading.Event()
     with Bus(child, launch.run_id, "launcher") as bus:
-        outcome: dict = {}
-
-        def on_line(name: str, line: str) -> None:
-            if name == "sim" and line.startswith("OUTCOME "):
-                outcome.update(json.loads(line[len("OUTCOME ") :]))
-
-        group.on_line = on_line
-        previous = {}
-        if threading.current_thread() is threading.main_thread():
-            for sig in (signal.SIGINT, signal.SIGTERM):
-                previous[sig] = signal.signal(sig, lambda *_: stop.set())
-        try:
-            group.start()
-            pids = group.pids()
-            names = list(group.children)
-
-            def report_alive() -> None:
-                missing = bus.wait_alive(names, 60.0, cancel=finished)
-                if missing:
-                    group.say(f"not alive after 60 s: {', '.join(sorted(missing))}")
-                else:
-                    group.started.set()
-                    group.say(f"all {len(names)} processes alive")
-
-            threading.Thread(target=report_alive, daemon=True).start()
-            group.wait(stop)
-        finally:
-            finished.set()
-            for sig, h in previous.items():
-                signal.signal(sig, h)
+        outcome = catch_outcome(group)
+        supervise(group, bus, stop, threading.Event())
     code = sim.returncode if sim.returncode is not None else 1
     if code == 0 and group.failures:
         code = 1
@@ -197,4 +209,4 @@ def run(
         code = 130
     for f in group.failures:
         group.say(f"failed: {f}")
-    return LaunchResult(code, outcome or None, recording, list(group.failures), time.monotonic() - t0, list(group.lines), pids)
+    return LaunchResult(code, outcome or None, recording, list(group.failures), time.monotonic() - t0, list(group.lines), group.started_pids)

@@ -53,6 +53,17 @@ def cli(*args: str, cwd: Path | None = None, timeout: float = 240, env: dict | N
     )
 
 
+def wait_for(predicate, deadline_s: float, what: str) -> None:  # type: ignore[no-untyped-def]
+    """Wait until ``predicate()`` holds, polling; fail naming ``what`` after ``deadline_s``."""
+    import time
+
+    end = time.monotonic() + deadline_s
+    while not predicate():
+        if time.monotonic() > end:
+            raise AssertionError(f"not within {deadline_s} s: {what}")
+        threading.Event().wait(0.05)
+
+
 def run_scenario(tmp_path: Path, launch: str | Path, *extra: str) -> tuple[dict, Path, str]:
     """``ardoise run <launch>`` recorded under ``tmp_path``: (its run/outcome, the recording, stdout)."""
     import json

@@ -9,13 +9,12 @@ import json
 import os
 import subprocess
 import threading
-import time
 from pathlib import Path
 
 import pytest
 
 from ardoise.recordings.mcapfile import read
-from tests.integration.conftest import TRAP, cli
+from tests.integration.conftest import TRAP, cli, wait_for
 from tests.integration.netns import TwoHosts, launch_yaml, skip_reason
 
 pytestmark = pytest.mark.timeout(300)
@@ -57,14 +56,6 @@ def hosts():
 
 def _start(argv: list[str], log: Path) -> subprocess.Popen:
     return subprocess.Popen(argv, stdout=open(log, "w"), stderr=subprocess.STDOUT, text=True)
-
-
-def _wait_for(predicate, deadline_s: float, what: str) -> None:  # type: ignore[no-untyped-def]
-    end = time.monotonic() + deadline_s
-    while not predicate():
-        if time.monotonic() > end:
-            raise AssertionError(f"not within {deadline_s} s: {what}")
-        threading.Event().wait(0.05)
 
 
 def _run_two(hosts: TwoHosts, launch: Path, tmp: Path, rec: Path, during=None) -> tuple[str, str]:  # type: ignore[no-untyped-def]
@@ -113,8 +104,8 @@ def test_the_link_cut_mid_run_holds_the_barrier_and_loses_nothing(hosts: TwoHost
 
     def cut(a: subprocess.Popen) -> None:
         log = tmp_path / "a.log"
-        _wait_for(lambda: "processes of host a alive" in log.read_text() or a.poll() is not None, 90, "host a's processes alive")
-        _wait_for(lambda: (rec.exists() and rec.stat().st_size > 20_000) or a.poll() is not None, 90, "ticks being recorded")
+        wait_for(lambda: "processes of host a alive" in log.read_text() or a.poll() is not None, 90, "host a's processes alive")
+        wait_for(lambda: (rec.exists() and rec.stat().st_size > 20_000) or a.poll() is not None, 90, "ticks being recorded")
         assert a.poll() is None, log.read_text()
         hosts.link(up=False)
         try:

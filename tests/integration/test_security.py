@@ -11,13 +11,12 @@ import signal
 import subprocess
 import sys
 import threading
-import time
 
 import pytest
 import zenoh
 
 from ardoise.bus.session import BusConfig, zenoh_config
-from tests.integration.conftest import TRAP, cli
+from tests.integration.conftest import TRAP, cli, wait_for
 
 pytestmark = pytest.mark.timeout(240)
 
@@ -34,14 +33,6 @@ agents:
 devices:
   - {{name: spacemouse, kind: track, file: {TRAP / 'operator.csv'}}}
 """
-
-
-def _wait_for(predicate, deadline_s: float, what: str) -> None:  # type: ignore[no-untyped-def]
-    end = time.monotonic() + deadline_s
-    while not predicate():
-        if time.monotonic() > end:
-            raise AssertionError(f"not within {deadline_s} s: {what}")
-        threading.Event().wait(0.05)
 
 
 def _session(endpoint: str, user: str | None = None, password: str | None = None, tls: dict | None = None) -> zenoh.Session:
@@ -64,7 +55,7 @@ def secured(tmp_path_factory):  # type: ignore[no-untyped-def]
     log = tmp / "launch.log"
     proc = subprocess.Popen([sys.executable, "-m", "ardoise.cli", "launch", str(launch), "--out", str(tmp / "runs"), "--no-report"], stdout=open(log, "w"), stderr=subprocess.STDOUT)
     try:
-        _wait_for(lambda: "processes of host local alive" in log.read_text() or proc.poll() is not None, 90, "the secured run's processes alive")
+        wait_for(lambda: "processes of host local alive" in log.read_text() or proc.poll() is not None, 90, "the secured run's processes alive")
         text = log.read_text()
         assert proc.poll() is None, text
         m = re.search(r"router on (tcp/127\.0\.0\.1:\d+), (tls/127\.0\.0\.1:\d+), unixsock-stream/\S+; run (\S+);", text)
@@ -105,19 +96,19 @@ def test_a_process_may_write_and_read_only_its_declared_keys(secured) -> None:  
         observer.declare_subscriber(f"{head}**", on_sample)
         device.declare_subscriber(f"{head}world/poses", lambda s: poses_seen_by_device.append("poses"))
         ticks = device.declare_subscriber(f"{head}tick", zenoh.handlers.FifoChannel(1000))
-        _wait_for(lambda: any(k == "world/poses" for k in list(seen)), 30, "the observer sees the run")
+        wait_for(lambda: any(k == "world/poses" for k in list(seen)), 30, "the observer sees the run")
         # undeclared writes first, then a declared one on the same session (in order): the declared one
         # arriving while the others never do shows they were refused, not late
         intruder.put(f"{head}world/poses", b'{"forged": true}', attachment=b"probe")
         intruder.put(f"{head}agent/repulsion/contribution", b'{"forged": true}', attachment=b"probe")
         intruder.put(f"{head}control/request", b'{"forged": true}', attachment=b"probe")
         intruder.put(f"{head}diag/log/attraction", b'{"schema": "probe"}', attachment=b"probe")
-        _wait_for(lambda: "diag/log/attraction<-probe" in list(seen), 30, "the declared write arrives")
+        wait_for(lambda: "diag/log/attraction<-probe" in list(seen), 30, "the declared write arrives")
         with lock:
             probes = [k for k in seen if k.endswith("<-probe")]
         assert probes == ["diag/log/attraction<-probe"], probes
         n = sum(1 for k in list(seen) if k == "world/poses")
-        _wait_for(lambda: sum(1 for k in list(seen) if k == "world/poses") >= n + 10, 30, "more poses published")
+        wait_for(lambda: sum(1 for k in list(seen) if k == "world/poses") >= n + 10, 30, "more poses published")
         assert ticks.try_recv() is not None  # the device reads the tick it declared...
         assert poses_seen_by_device == []  # ...and never the poses it did not
     finally:
