@@ -185,20 +185,31 @@ class Bus:
         except Exception:  # the session may be closing
             log.debug("could not publish rejection", exc_info=True)
 
+    def query(self, exprs: Iterable[str], timeout_s: float = 2.0) -> list[tuple[str, bytes, str]]:
+        """The stored values on the key expressions ``exprs`` as ``(relative name, payload, writer)``:
+        every query is sent before any answer is read; nothing for a key no store holds."""
+        head = f"{keys.PREFIX}/{self.run}/"
+        pending = [self.session.get(e, timeout=timeout_s) for e in exprs]
+        out = []
+        for replies in pending:
+            for reply in replies:
+                s = reply.ok
+                if s is not None:
+                    out.append((str(s.key_expr)[len(head) :], s.payload.to_bytes(), _writer_of(s)))
+        return out
+
     def query_latest(self, timeout_s: float = 2.0, names: Iterable[str] | None = None) -> dict[str, tuple[bytes, str]]:
         """The latest payload of every stored key of the run, or of the keys ``names`` (late join).
 
         Asking for named keys only is what a process with least-privilege access may do
         (``bus/access.py``): it may query what it reads, not the whole run."""
-        out: dict[str, tuple[bytes, str]] = {}
         head = f"{keys.PREFIX}/{self.run}/"
         selectors = [f"{head}**"] if names is None else [head + n for n in names]
-        for selector in selectors:
-            for reply in self.session.get(selector, timeout=timeout_s):
-                if reply.ok is not None:
-                    s = reply.ok
-                    out[str(s.key_expr)[len(head) :]] = (s.payload.to_bytes(), _writer_of(s))
-        return out
+        return {name: (payload, writer) for name, payload, writer in self.query(selectors, timeout_s)}
+
+    def subscription(self, expr: str, callback: Callable[[zenoh.Sample], None]) -> Any:
+        """A subscriber on ``expr`` that the caller undeclares (``.undeclare()``) when done with it."""
+        return self.session.declare_subscriber(expr, callback)
 
     # -- liveliness ------------------------------------------------------------------------
     def declare_alive(self) -> None:

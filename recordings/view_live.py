@@ -105,17 +105,9 @@ def drain(view: SceneView, buffer: Conflator) -> int:
 
 
 def query(bus, exprs: list[str], timeout_s: float = QUERY_S) -> list[tuple[str, bytes]]:  # type: ignore[no-untyped-def]
-    """The stored values on ``exprs`` (zenoh queries, all sent before any answer is read), as
+    """The stored values on ``exprs`` (all queries sent before any answer is read), as
     ``(relative name, payload)``; nothing for a key no store holds."""
-    head = f"{keys.PREFIX}/{bus.run}/"
-    pending = [bus.session.get(e, timeout=timeout_s) for e in exprs]
-    out = []
-    for replies in pending:
-        for reply in replies:
-            s = reply.ok
-            if s is not None:
-                out.append((str(s.key_expr)[len(head) :], s.payload.to_bytes()))
-    return out
+    return [(name, payload) for name, payload, _writer in bus.query(exprs, timeout_s)]
 
 
 class SampleSchedule:
@@ -187,7 +179,7 @@ class ContributionSampler:
         if expected and now >= self._next:
             with self._lock:
                 self._wanted = set(expected)
-            self._sub = self._bus.session.declare_subscriber(self._expr, self._on_sample)
+            self._sub = self._bus.subscription(self._expr, self._on_sample)
             self._closes_at, self._next = now + self._wait_s, now + self._period
             self.samples += 1
 

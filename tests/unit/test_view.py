@@ -207,13 +207,13 @@ class _Sample:
 
 
 class _Session:
-    """Stands in for a zenoh session: records the subscribers declared and undeclared."""
+    """Stands in for a bus's zenoh session: records the subscribers declared and undeclared."""
 
     def __init__(self) -> None:
         self.declared: list[tuple[str, object]] = []
         self.undeclared = 0
 
-    def declare_subscriber(self, expr: str, callback):  # type: ignore[no-untyped-def]
+    def subscription(self, expr: str, callback):  # type: ignore[no-untyped-def]
         self.declared.append((expr, callback))
         session = self
 
@@ -229,6 +229,9 @@ class _Bus:
 
     def __init__(self) -> None:
         self.session = _Session()
+
+    def subscription(self, expr: str, callback):  # type: ignore[no-untyped-def]
+        return self.session.subscription(expr, callback)
 
 
 def test_contribution_sampler_takes_one_of_each_agent_then_unsubscribes() -> None:
