@@ -36,27 +36,42 @@ VIEWER_S = 300.0  # the viewer under software Vulkan is slow to start and to dra
 GRAPHICS_FAILURES = ("app creation error", "EventLoopError", "adapter", "wgpu", "Vulkan", "DISPLAY")
 
 
+def _accepts(path: Path) -> bool:
+    """Whether an X server accepts connections on its Unix socket ``path``."""
+    with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as s:
+        try:
+            s.connect(str(path))
+            return True
+        except OSError:
+            return False
+
+
 @pytest.fixture(scope="module")
-def display():
-    """A private Xvfb display; ``:n``. Xvfb picks a free number and writes it to a pipe when it is ready."""
+def display(tmp_path_factory):  # type: ignore[no-untyped-def]
+    """A private Xvfb display; ``:n``. Xvfb picks a free number and writes it to a pipe when it is ready.
+
+    Its log goes to a file: Xvfb writes a keymap warning for each client, and an unread pipe fills
+    up and stalls the server (the viewer then cannot connect)."""
     xvfb = shutil.which("Xvfb")
     if xvfb is None:
         pytest.skip("Xvfb is not installed (.ci/run installs it: apt-get install xvfb mesa-vulkan-drivers ...)")
+    log = tmp_path_factory.mktemp("xvfb") / "xvfb.log"
     read_end, write_end = os.pipe()
-    proc = subprocess.Popen(
-        [xvfb, "-displayfd", str(write_end), "-screen", "0", "1280x960x24", "-nolisten", "tcp"],
-        pass_fds=(write_end,), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-    )
+    with open(log, "wb") as err:
+        proc = subprocess.Popen(
+            [xvfb, "-displayfd", str(write_end), "-screen", "0", "1280x960x24", "-nolisten", "tcp"],
+            pass_fds=(write_end,), stdout=subprocess.DEVNULL, stderr=err,
+        )
     os.close(write_end)
     try:
         ready, _, _ = select.select([read_end], [], [], XVFB_START_S)
         number = os.read(read_end, 64).decode().strip() if ready else ""
     finally:
         os.close(read_end)
-    if not number.isdigit() or not Path(f"/tmp/.X11-unix/X{number}").exists():
+    if not number.isdigit() or not _accepts(Path(f"/tmp/.X11-unix/X{number}")):
         proc.kill()
-        err = proc.communicate()[1].decode(errors="replace")[-500:]
-        pytest.skip(f"Xvfb did not start within {XVFB_START_S:.0f} s: {err}")
+        proc.wait()
+        pytest.skip(f"Xvfb did not start within {XVFB_START_S:.0f} s: {log.read_text(errors='replace')[-500:]}")
     yield f":{number}"
     proc.terminate()
     try:
@@ -92,9 +107,14 @@ def screenshot(rrd: Path, display: str, png: Path) -> np.ndarray:
     env.pop("WAYLAND_DISPLAY", None)
     argv = [exe, str(rrd), "--screenshot-to", str(png), "--window-size", "1024x768", "--hide-welcome-screen",
             "--bind", "127.0.0.1", "--port", str(_free_port())]
-    p = subprocess.run(argv, env=env, capture_output=True, text=True, timeout=VIEWER_S)
+    for _attempt in range(3):  # the X connection is the test's own infrastructure: retried, then a failure
+        p = subprocess.run(argv, env=env, capture_output=True, text=True, timeout=VIEWER_S)
+        if png.exists() or "connection to X server" not in p.stdout + p.stderr:
+            break
     if not png.exists():
         log = (p.stdout + p.stderr)[-1500:]
+        if "connection to X server" in log:  # the display was checked to accept connections: not the machine's lack
+            pytest.fail(f"the viewer could not connect to the test's Xvfb {display} (exit {p.returncode}): {log}")
         if p.returncode != 0 and any(w in log for w in GRAPHICS_FAILURES):
             pytest.skip(f"the Rerun viewer could not draw here (exit {p.returncode}): {log}")
         pytest.fail(f"the viewer wrote no screenshot (exit {p.returncode}): {log}")
