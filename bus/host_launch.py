@@ -12,13 +12,12 @@ outcome is published and they linger, or on Ctrl-C.
 
 from __future__ import annotations
 
-import json
+import tempfile
 import threading
 import time
 from pathlib import Path
 
 import msgspec
-import zenoh
 
 from ardoise.bus import hosts as hosts_mod
 from ardoise.bus import keys
@@ -26,7 +25,7 @@ from ardoise.bus import launch as launchfile
 from ardoise.bus import security
 from ardoise.bus.blackboard import Bus
 from ardoise.bus.group import Group
-from ardoise.bus.session import BusConfig
+from ardoise.bus.session import BusConfig, open_session
 from ardoise.errors import ArdoiseError
 
 DISCOVER_S = 60.0  # how long another host waits for the primary's run to appear
@@ -43,7 +42,6 @@ def discover_run(launch: launchfile.Launch, host: str, deadline_s: float = DISCO
     primary = hosts_mod.placement(spec)["sim"]
     sec = hosts_mod.security_of(spec)
     tls = sec is not None and sec.tls
-    conf = BusConfig(mode="client", listen=[], connect=[hosts_mod.endpoint(hosts[primary], tls)])
     fragment: dict = {}
     if sec is not None:
         secrets = security.Secrets.load(launch)
@@ -51,13 +49,19 @@ def discover_run(launch: launchfile.Launch, host: str, deadline_s: float = DISCO
         if tls:
             ca, cert, key = secrets.host_files(host)
             fragment.setdefault("transport", {})["link"] = {"tls": {"root_ca_certificate": str(ca), "connect_certificate": str(cert), "connect_private_key": str(key), "enable_mtls": True, "verify_name_on_connect": True}}
+    with tempfile.TemporaryDirectory(prefix="ardoise-discover-") as tmp:  # the same config-file path as every process's
+        conf = BusConfig(mode="client", listen=[], connect=[hosts_mod.endpoint(hosts[primary], tls)], config_file=str(security.write_config(Path(tmp) / "discover.json5", fragment)))
+        return _discover(conf, spec.run, host, primary, deadline_s)
+
+
+def _discover(conf: BusConfig, name: str, host: str, primary: str, deadline_s: float) -> str:
+    where = conf.connect[0]
     end = time.monotonic() + deadline_s
     pattern = f"{keys.PREFIX}/*/alive/{launcher_name(primary)}"
     last_error = "no answer"
     while time.monotonic() < end:
         try:
-            zc = _with(conf, fragment)
-            session = zenoh.open(zc)
+            session = open_session(conf)
         except Exception as exc:  # noqa: BLE001 - the primary's router is not up yet: retry
             last_error = str(exc)
             threading.Event().wait(0.5)
@@ -67,36 +71,16 @@ def discover_run(launch: launchfile.Launch, host: str, deadline_s: float = DISCO
             for reply in session.liveliness().get(pattern, timeout=2.0):
                 if reply.ok is not None:
                     run = str(reply.ok.key_expr).split("/")[1]
-                    if run.startswith(f"{spec.run}-"):
+                    if run.startswith(f"{name}-"):
                         found.add(run)
         finally:
             session.close()
         if len(found) == 1:
             return found.pop()
         if len(found) > 1:
-            raise ArdoiseError(f"host {host}: several runs of {spec.run!r} on {primary}: {', '.join(sorted(found))}; give --run-id")
+            raise ArdoiseError(f"host {host}: several runs of {name!r} on {primary}: {', '.join(sorted(found))}; give --run-id")
         threading.Event().wait(0.3)
-    raise ArdoiseError(f"host {host}: no run of {spec.run!r} announced by host {primary} at {hosts_mod.endpoint(hosts[primary], tls)} within {deadline_s:g} s ({last_error}); start its launcher, or give --run-id")
-
-
-def _with(conf: BusConfig, fragment: dict) -> zenoh.Config:
-    from ardoise.bus.session import zenoh_config
-
-    zc = zenoh_config(conf)
-    for path, value in _flatten(fragment):
-        zc.insert_json5(path, json.dumps(value))
-    return zc
-
-
-def _flatten(d: dict, prefix: str = "") -> list[tuple[str, object]]:
-    out: list[tuple[str, object]] = []
-    for k, v in d.items():
-        path = f"{prefix}/{k}" if prefix else k
-        if isinstance(v, dict) and k not in ("access_control",):
-            out += _flatten(v, path)
-        else:
-            out.append((path, v))
-    return out
+    raise ArdoiseError(f"host {host}: no run of {name!r} announced by host {primary} at {where} within {deadline_s:g} s ({last_error}); start its launcher, or give --run-id")
 
 
 def run(launch: launchfile.Launch, host: str | None, out_dir: Path, recording: Path | None, quiet: bool, stop_event: threading.Event | None, view: bool, run_id: str | None):  # type: ignore[no-untyped-def]
