@@ -80,8 +80,8 @@ class Contribution(Mapping[Key, m.Motion]):
     __slots__ = ("_values", "memo")
 
     def __init__(self, values: Mapping[Key, m.Motion] | None = None, memo: Mapping[str, float] | None = None) -> None:
-        self._values = dict(values or {})
-        self.memo = {k: float(v) for k, v in sorted((memo or {}).items())}
+        self._values = dict(values) if values else {}
+        self.memo = {k: float(v) for k, v in sorted(memo.items())} if memo else {}
 
     def __getitem__(self, key: Key) -> m.Motion:
         return self._values[key]
@@ -108,8 +108,12 @@ class Contribution(Mapping[Key, m.Motion]):
                 raise TypeError(f"agent {agent} wrote {type(value).__name__} on {key.name}, expected {key.type.__name__}")
 
     def to_message(self, agent: str, tick: int) -> m.Contribution:
-        deltas = {k.name: v for k, v in sorted(self._values.items(), key=lambda kv: kv[0].name)}
+        deltas = {k.name: v for k, v in sorted(self._values.items(), key=_by_name)} if self._values else {}
         return m.Contribution(tick=tick, agent=agent, deltas=deltas, memo=self.memo)
+
+
+def _by_name(item: tuple[Key, m.Motion]) -> str:
+    return item[0].name
 
 
 @runtime_checkable

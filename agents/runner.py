@@ -157,8 +157,8 @@ class AgentRunner:
 
     def start(self) -> None:
         for key in self._reads:
-            self.bus.subscribe(key, self._on_state)
-        self.bus.subscribe(keys.TICK, self._on_tick)
+            self.bus.subscribe(key, self._on_state, writer=False)
+        self.bus.subscribe(keys.TICK, self._on_tick, writer=False)
         self._late_join()
         self.bus.declare_alive()
 

@@ -104,34 +104,45 @@ class Bus:
         self.publisher(key, express).put(payload, attachment=self._attachment)
 
     # -- reading ------------------------------------------------------------------------
-    def subscribe(self, what: Key | KeyFamily, handler: Handler, with_payload: bool = False) -> None:
+    def subscribe(self, what: Key | KeyFamily, handler: Handler, with_payload: bool = False, writer: bool = True) -> None:
         """Call ``handler(key, message, writer)`` for each valid message on ``what``.
 
         With ``with_payload`` the handler also gets the payload bytes, as a fourth
-        argument. Payloads that do not decode are rejected (see :meth:`reject`),
-        never passed on.
+        argument. Without ``writer`` the handler gets ``""`` for the writer (a handler
+        that does not check it spares reading the attachment of every sample).
+        Payloads that do not decode are rejected (see :meth:`reject`), never passed on.
         """
         single = isinstance(what, Key)
         expr = what.expr(self.run) if single else what.wildcard(self.run)
         n = len(f"{keys.PREFIX}/{self.run}/")
         put = zenoh.SampleKind.PUT
-        decode = codec.decode
+        fast = codec.fast_decoder(what.type)
+        family_keys: dict[str, Key] = {}
+
+        def key_of(sample: zenoh.Sample) -> Key:
+            name = str(sample.key_expr)[n:]
+            key = family_keys.get(name)
+            if key is None:
+                key = family_keys[name] = what(what.owner(name) or "_")
+            return key
 
         def on_sample(sample: zenoh.Sample) -> None:
             if sample.kind != put:
                 return
-            key = what if single else what(what.owner(str(sample.key_expr)[n:]) or "_")
+            key = what if single else key_of(sample)
             payload = sample.payload.to_bytes()
-            writer = _writer_of(sample)
-            try:
-                msg = decode(key, payload, writer)
-            except DecodeError as exc:
-                self.reject(exc)
-                return
+            msg = fast(payload)
+            who = _writer_of(sample) if writer or msg is None else ""
+            if msg is None:  # not our encoder's bytes: the full check, for the precise reason
+                try:
+                    msg = codec.decode(key, payload, who)
+                except DecodeError as exc:
+                    self.reject(exc)
+                    return
             if with_payload:
-                handler(key, msg, writer, payload)
+                handler(key, msg, who, payload)
             else:
-                handler(key, msg, writer)
+                handler(key, msg, who)
 
         self._subscribers.append(self.session.declare_subscriber(expr, on_sample))
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 from functools import lru_cache
+from collections.abc import Callable
 from typing import TypeVar
 
 import msgspec
@@ -51,6 +52,22 @@ def _prefix(type_: type) -> bytes:
 
 def encode(msg: m.Message) -> bytes:
     return _encoder.encode(msg)
+
+
+def fast_decoder(type_: type[M]) -> Callable[[bytes], M | None]:
+    """The fast path of :func:`decode` for one type: the message when ``payload`` is valid and
+    starts with its schema tag (what this codec writes), else None (then :func:`decode` says why)."""
+    dec, prefix = _decoder(type_).decode, _prefix(type_)
+
+    def fast(payload: bytes) -> M | None:
+        if not payload.startswith(prefix):
+            return None
+        try:
+            return dec(payload)
+        except msgspec.DecodeError:
+            return None
+
+    return fast
 
 
 def _describe(payload: bytes) -> str:

@@ -100,6 +100,7 @@ TICK = Key("tick", m.Tick)
 CONTRIBUTION = KeyFamily("agent/{}/contribution", m.Contribution)
 OUTCOME = Key("run/outcome", m.Outcome)
 LEDGER = Key("tick/ledger", m.Ledger, deterministic=False)  # unpacked by the recorder into CONTRIBUTION channels
+JOURNAL = Key("tick/journal", m.Journal, deterministic=False)  # the master's TICK and LEDGER messages, batched, for the recorder
 
 # --- external inputs and bookkeeping (recorded, not re-produced by replay) ---
 CONTROL_REQUEST = Key("control/request", m.ControlRequest, deterministic=False)
@@ -117,7 +118,7 @@ LATENCY = KeyFamily("diag/latency/{}", m.Latency, deterministic=False)
 LOG = KeyFamily("diag/log/{}", m.LogLine, deterministic=False)
 FMU_ERROR = KeyFamily("diag/fmu/{}", m.FmuError, deterministic=False)  # the failure that ended the run
 
-KEYS: tuple[Key, ...] = (LEADER_MOTION, SCENE, POSES, COLLISION, JOINTS, CONTROL, TICK, OUTCOME, LEDGER, CONTROL_REQUEST, RECORDER_ACK, STALL, LATE, DROPS, PHYSICS, FEASIBILITY)
+KEYS: tuple[Key, ...] = (LEADER_MOTION, SCENE, POSES, COLLISION, JOINTS, CONTROL, TICK, OUTCOME, LEDGER, JOURNAL, CONTROL_REQUEST, RECORDER_ACK, STALL, LATE, DROPS, PHYSICS, FEASIBILITY)
 FAMILIES: tuple[KeyFamily, ...] = (MOTION, JOINT_MOTION, INPUT, MOCAP_INPUT, AGENT_MEMO, PLANT, CONTRIBUTION, DEVICE, MOCAP, AGENT_INFO, REJECTED, LATENCY, LOG, FMU_ERROR)
 
 
@@ -153,9 +154,10 @@ def relative(expr: str, run: str) -> str:
 
 
 def recorded_exprs(run: str) -> list[str]:
-    """What the recorder subscribes to: everything but agents' contributions,
-    which it gets, exactly as applied, from the master's ledger."""
-    exprs = [k.expr(run) for k in KEYS if k not in (LEADER_MOTION, RECORDER_ACK)]
+    """What the recorder subscribes to: everything but agents' contributions, which it
+    gets, exactly as applied, from the master's ledger, and but the tick and the ledger
+    themselves, which it gets from the master's journal (a few ticks per message)."""
+    exprs = [k.expr(run) for k in KEYS if k not in (LEADER_MOTION, RECORDER_ACK, TICK, LEDGER)]
     exprs += [f.wildcard(run) for f in FAMILIES if f not in (CONTRIBUTION, MOTION, JOINT_MOTION)]
     return exprs
 

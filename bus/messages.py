@@ -327,6 +327,16 @@ class Ledger(Message, frozen=True, tag="Ledger/1"):
     contributions: list[msgspec.Raw]
 
 
+class Journal(Message, frozen=True, tag="Journal/1"):
+    """The master's own tick-protocol messages (``tick`` and ``tick/ledger``) for the
+    recorder, in the order it produced them, a few ticks at a time: ``entries`` are
+    ``[topic, message]`` with each message exactly as encoded (the ``tick`` bytes
+    agents received). One bus message per few ticks instead of two per tick keeps
+    the recorder off the lockstep's critical path; ``tick`` is the last tick it holds."""
+
+    entries: list[tuple[str, msgspec.Raw]]
+
+
 class AgentControl(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     rate: int = 1  # λ_i: the agent acts on ticks t with t % rate == 0
     paused: bool = False

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import logging
+import platform
 import sys
 from importlib import metadata
 from pathlib import Path
@@ -30,6 +31,18 @@ def versions() -> dict[str, str]:
     return out
 
 
+def cpu() -> str:
+    """The processor model (numpy and OpenBLAS pick CPU-specific kernels: a run replays
+    bit for bit on the processor type it was recorded on, not necessarily on another)."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.partition(":")[2].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
 def run_metadata(launch: launchfile.Launch, replay_of: str = "") -> dict[str, str]:
     s = launch.spec
     return {
@@ -43,6 +56,7 @@ def run_metadata(launch: launchfile.Launch, replay_of: str = "") -> dict[str, st
         "launch_json": launchfile.to_json(launch).decode(),
         "versions": json.dumps(versions(), sort_keys=True),
         "python": sys.version.split()[0],
+        "cpu": cpu(),
         "replay_of": replay_of,
     }
 

@@ -10,6 +10,11 @@ the recorder acknowledges it; in lockstep the master never runs more than a
 window ahead of that acknowledgement, so nothing is ever dropped. In realtime,
 messages the writer cannot keep up with are dropped from a bounded queue,
 counted per channel and the counts recorded.
+
+The master's own tick-protocol messages (``tick`` and ``tick/ledger``, whose
+contributions are filed under each agent's channel) come in its journal
+(``tick/journal``), a few ticks per bus message; they are recorded as the
+messages they hold, under their own topics.
 """
 
 from __future__ import annotations
@@ -78,8 +83,8 @@ class Recorder:
             self.drops[name] += 1  # realtime: the writer is behind; count it, never block the bus
             return
         self._queue.append((name, payload, writer))  # lockstep: unbounded, the master's window bounds it
-        if name == keys.TICK.name:
-            self._wake.set()  # write in batches, once a tick
+        if name == keys.JOURNAL.name:
+            self._wake.set()  # write in batches, once a journal (a tick, in realtime)
 
     # -- writer thread ----------------------------------------------------------------------------
     def _work(self) -> None:
@@ -128,6 +133,13 @@ class Recorder:
             return
         if isinstance(msg, m.Ledger):
             self._unpack(msg, writer)
+            return
+        if isinstance(msg, m.Journal):
+            for topic, raw in msg.entries:  # the master's tick and ledger messages, in the order it produced them
+                if topic in (keys.TICK.name, keys.LEDGER.name):
+                    self._handle(topic, bytes(raw), writer)
+                else:
+                    self._record_rejection(name, writer, f"entries on {keys.TICK.name} or {keys.LEDGER.name}", f"an entry on {topic!r}")
             return
         tick = msg.tick if msg.tick >= 0 else max(self._newest, 0)
         if isinstance(msg, m.Rejection):

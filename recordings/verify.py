@@ -22,12 +22,14 @@ class Mismatch:
     writer: str
     expected: bytes | None
     got: bytes | None
+    note: str = ""
 
     def __str__(self) -> str:
         def show(b: bytes | None) -> str:
             return "nothing" if b is None else b[:300].decode("utf-8", "replace")
 
-        return f"first divergence at tick {self.tick}, key {self.key} (written by {self.writer}):\n  recorded: {show(self.expected)}\n  replayed: {show(self.got)}"
+        text = f"first divergence at tick {self.tick}, key {self.key} (written by {self.writer}):\n  recorded: {show(self.expected)}\n  replayed: {show(self.got)}"
+        return text + (f"\n  note: {self.note}" if self.note else "")
 
 
 @dataclass(frozen=True)
@@ -57,6 +59,18 @@ def _index(rec: Recording) -> dict[tuple[int, str], list[bytes]]:
     return out
 
 
+def _machine_note(recorded: Recording, replayed: Recording) -> str:
+    """Why two runs of the same code may differ in a last bit: another processor or other versions."""
+    notes = []
+    for field, what in (("cpu", "processor"), ("versions", "package versions"), ("python", "Python")):
+        a, b = recorded.run.get(field), replayed.run.get(field)
+        if a is not None and b is not None and a != b:
+            notes.append(f"{what}: recorded with {a}, replayed with {b}")
+    if not notes:
+        return ""
+    return "; ".join(notes) + " (floating-point kernels differ between these: bit-exact replay holds on the recording's own)"
+
+
 def compare(recorded: Recording, replayed: Recording) -> Verdict:
     a, b = _index(recorded), _index(replayed)
     slots = sorted(set(a) | set(b))
@@ -67,7 +81,7 @@ def compare(recorded: Recording, replayed: Recording) -> Verdict:
             pa = ra[i] if i < len(ra) else None
             pb = rb[i] if i < len(rb) else None
             if pa != pb:
-                return Verdict(compared, slot[0], Mismatch(slot[0], slot[1], writer_of(slot[1]), pa, pb))
+                return Verdict(compared, slot[0], Mismatch(slot[0], slot[1], writer_of(slot[1]), pa, pb, _machine_note(recorded, replayed)))
             compared += 1
     ticks = max((s[0] for s in slots), default=-1) + 1
     return Verdict(compared, ticks, None)

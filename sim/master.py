@@ -14,6 +14,11 @@ One loop per tick t:
    ``replay`` for exactly the contributions the recording's ledger lists;
 6. combine the contributions in fixed order, normalised by Δ_pos / Δ_or, and
    step the world.
+
+The recorder gets the ticks and the ledgers from the master's journal
+(``tick/journal``): one bus message per ``journal_every`` ticks in lockstep and
+replay (and whenever the master waits for the recorder or a barrier stalls), one
+per tick in realtime.
 """
 
 from __future__ import annotations
@@ -55,6 +60,7 @@ class MasterConfig:
     devices: list[tuple[str, bool]] = field(default_factory=list)  # (name, lockstep)
     recorder: bool = False
     window: int = 64  # lockstep: ticks the recorder may lag before the master waits
+    journal_every: int = 8  # lockstep and replay: ticks per journal message to the recorder (realtime: 1)
     stop_on_goal: bool = True
     guides: dict[str, bool] = field(default_factory=dict)  # physics mode: virtual guides, on at the start or not
 
@@ -110,6 +116,9 @@ class Master:
         self._applied: list[m.Applied] = []
         self._late: list[str] = []
         self._memos: dict[str, dict[str, float]] = {}  # agent -> memo of its last applied contribution, not yet published
+        self._journal: list[tuple[str, msgspec.Raw]] = []  # TICK and LEDGER messages not yet sent to the recorder
+        self._journal_ticks = 0
+        self._journal_every = max(1, config.journal_every)
         self._opened_at = clock()
         self._last_tick = config.max_ticks
         self._world_version = -1
@@ -281,12 +290,27 @@ class Master:
             applied=self._applied, late=self._late, stop=finished,
         )
         self._opened_at = self.clock()
-        self.store.put(keys.TICK, tick, express=True)
+        self._journal_add(keys.TICK, self.store.put(keys.TICK, tick, express=True))
+        self._journal_ticks += 1
+        if finished or self._journal_ticks >= self._journal_every:
+            self._flush_journal()
         return finished
+
+    # -- the journal: what the recorder gets of the tick protocol -------------------------------------
+    def _journal_add(self, key: keys.Key, payload: bytes) -> None:
+        if self.config.recorder:
+            self._journal.append((key.name, msgspec.Raw(payload)))
+
+    def _flush_journal(self) -> None:
+        """Send the recorder the TICK and LEDGER messages it has not had yet (one bus message)."""
+        self._journal_ticks = 0
+        if self._journal:
+            entries, self._journal = self._journal, []
+            self.bus.put(keys.JOURNAL, m.Journal(tick=self._tick, entries=entries), express=True)
 
     def _close_tick(self, t: int, got: list[tuple[m.Contribution, bytes]], late: list[str]) -> None:
         """Step 6: file the ledger (the contributions in the order applied, as received), combine, step the world."""
-        self.bus.put(keys.LEDGER, m.Ledger(tick=t, contributions=[msgspec.Raw(p) for _c, p in got]), express=True)
+        self._journal_add(keys.LEDGER, codec.encode(m.Ledger(tick=t, contributions=[msgspec.Raw(p) for _c, p in got])))
         contributions = [c for c, _p in got]
         self.world.apply(combine(contributions, self.control))
         advance = getattr(self.world, "advance", None)  # physics mode: the tick's physics steps (sim/physics_world.py)
@@ -358,6 +382,7 @@ class Master:
                     self._open = None
                     self._next = t + 1
                 if not self._recorder_caught_up(self._next):
+                    self._flush_journal()  # the recorder needs what it has not had to catch up
                     return  # resumed by the recorder's acknowledgement
                 if self._open_tick(self._next):
                     self._finished.set()
@@ -389,6 +414,7 @@ class Master:
                     break
                 if waited < cfg.deadline_s:
                     continue
+                self._flush_journal()  # a stalled run: the recorder gets every tick up to the stall
                 t = self._tick
                 waiting = [name for name, _tick in self.barrier.waiting] or ["recorder (back-pressure)"]
                 with self._lock:
@@ -422,12 +448,15 @@ class Master:
     def run(self) -> m.Outcome:
         self._last_tick = self.schedule.last_tick if self.schedule is not None else self.config.max_ticks
         if self.schedule is None and self.config.mode == "realtime":
+            self._journal_every = 1  # a human is watching: the recorder gets each tick at once
             self._run_realtime()
         else:
             self._event_driven = True
             self._advance()
             self._watch()
         outcome = self.world.outcome(self._tick)
+        with self._step:
+            self._flush_journal()
         self.store.put(keys.OUTCOME, outcome)
         return outcome
 

@@ -105,6 +105,11 @@ STRATEGIES: dict[type, st.SearchStrategy] = {
     m.Ledger: st.builds(
         m.Ledger, tick=ticks, contributions=st.lists(contributions.map(lambda c: msgspec.Raw(codec.encode(c))), max_size=3)
     ),
+    m.Journal: st.builds(
+        m.Journal,
+        tick=ticks,
+        entries=st.lists(st.tuples(st.sampled_from(["tick", "tick/ledger"]), contributions.map(lambda c: msgspec.Raw(codec.encode(c)))), max_size=3),
+    ),
     m.ControlState: st.builds(
         m.ControlState,
         tick=ticks,

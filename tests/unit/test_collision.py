@@ -222,7 +222,9 @@ def test_signed_distance_matches_measure() -> None:
         at = pose(*rng.uniform(-1.0, 1.0, 3), q / np.linalg.norm(q))
         m = world.measure(leader_pose=at)
         expected = -m.penetration_m if m.in_collision else m.clearance_m
-        assert world.signed_distance(*pose_arrays(at)) == pytest.approx(expected, abs=1e-12)
+        # the same pose given as a rotation matrix instead of a quaternion rounds differently, and
+        # GJK stops at its tolerance (1e-6): the two agree to that, not to the last bit
+        assert world.signed_distance(*pose_arrays(at)) == pytest.approx(expected, abs=1e-6)
 
 
 def test_signed_distance_is_deterministic() -> None:

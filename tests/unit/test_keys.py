@@ -122,11 +122,12 @@ def test_recorded_exprs_exclude_agent_contributions() -> None:
     assert not any("contribution" in e for e in exprs)
 
 
-def test_recorded_exprs_include_state_tick_and_ledger() -> None:
-    """The recorder subscribes to the state, the tick, the ledger and every other family but its own ack."""
+def test_recorded_exprs_include_state_and_journal() -> None:
+    """The recorder subscribes to the state, the journal (the tick and the ledger) and every other family but its own ack."""
     exprs = keys.recorded_exprs("r")
-    for key in (keys.SCENE, keys.POSES, keys.COLLISION, keys.CONTROL, keys.TICK, keys.LEDGER, keys.OUTCOME):
+    for key in (keys.SCENE, keys.POSES, keys.COLLISION, keys.CONTROL, keys.JOURNAL, keys.OUTCOME):
         assert key.expr("r") in exprs
+    assert keys.TICK.expr("r") not in exprs and keys.LEDGER.expr("r") not in exprs  # they come in the journal
     for family in (keys.INPUT, keys.DEVICE, keys.AGENT_INFO, keys.REJECTED, keys.LATENCY, keys.LOG):
         assert family.wildcard("r") in exprs
     assert keys.RECORDER_ACK.expr("r") not in exprs

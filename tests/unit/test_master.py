@@ -47,6 +47,8 @@ class FakeBus:
 
     def _publish(self, key: keys.Key, payload: bytes) -> None:
         self.published.append((key.name, payload))
+        if key is keys.JOURNAL and self.master is not None:  # the recorder: has it all (acknowledged as it would be)
+            self.master._ack = max(self.master._ack, codec.decode(keys.JOURNAL, payload).tick)
         if key is keys.TICK and self.master is not None:
             tick = codec.decode(keys.TICK, payload)
             due = list(tick.due)
@@ -73,7 +75,7 @@ class FakeBus:
 def run_master(order: str, ticks: int = 30, seed: int = 0, rates: dict[str, int] | None = None) -> FakeBus:
     rates = rates or {"a": 1, "b": 2, "c": 3}
     bus = FakeBus(order, seed)
-    cfg = MasterConfig(max_ticks=ticks, agents=[(n, r, False) for n, r in rates.items()], stop_on_goal=False, delta_pos=0.01)
+    cfg = MasterConfig(max_ticks=ticks, agents=[(n, r, False) for n, r in rates.items()], stop_on_goal=False, delta_pos=0.01, recorder=True)
     master = Master(bus, cfg, World(SCENE))  # type: ignore[arg-type]
     bus.master = master
     master.run()
@@ -81,7 +83,7 @@ def run_master(order: str, ticks: int = 30, seed: int = 0, rates: dict[str, int]
 
 
 def world_bytes(bus: FakeBus) -> list[bytes]:
-    return [p for k, p in bus.published if k in ("world/poses", "tick", "tick/ledger")]
+    return [p for k, p in bus.published if k in ("world/poses", "tick", "tick/journal")]
 
 
 def test_application_order_never_depends_on_arrival_order() -> None:
@@ -99,6 +101,21 @@ def test_ledger_lists_contributions_in_launch_order() -> None:
     assert [a.agent for a in ticks[1].applied] == ["a", "b", "c"]  # tick 0: all due
     assert [a.agent for a in ticks[2].applied] == ["a"]  # tick 1: only a (rate 1)
     assert [a.agent for a in ticks[3].applied] == ["a", "b"]  # tick 2: a and b (rate 2)
+
+
+def test_journal_holds_every_tick_and_ledger_once_in_order() -> None:
+    """The recorder's journal carries the exact tick bytes published and each step's ledger, in order, a few ticks per message."""
+    bus = run_master("shuffle", ticks=20)
+    journals = [codec.decode(keys.JOURNAL, p) for k, p in bus.published if k == "tick/journal"]
+    assert 2 <= len(journals) < 20  # batched: fewer messages than ticks
+    entries = [(topic, bytes(raw)) for j in journals for topic, raw in j.entries]
+    assert [p for t, p in entries if t == "tick"] == [p for k, p in bus.published if k == "tick"]
+    assert [t for t, _ in entries] == ["tick", *["tick/ledger", "tick"] * 20]  # tick 0, then each step's ledger and the next tick
+    ledgers = [codec.decode(keys.LEDGER, p) for t, p in entries if t == "tick/ledger"]
+    assert [lg.tick for lg in ledgers] == list(range(20))
+    first = [codec.decode(keys.CONTRIBUTION("a"), bytes(r)).agent for r in ledgers[0].contributions]
+    assert first == ["a", "b", "c"]  # launch order, whatever the arrival order
+    assert journals[-1].tick == 20  # flushed at the stop tick
 
 
 def test_rates_are_periods_in_ticks() -> None:

@@ -107,9 +107,9 @@ def arrival(seed: int, runs: list[list[Item]]) -> list[Item]:
     return order
 
 
-def record(path: Path, items: list[Item]) -> tuple[dict[str, str], FakeBus]:
+def record(path: Path, items: list[Item], run: dict[str, str] = RUN) -> tuple[dict[str, str], FakeBus]:
     bus = FakeBus()
-    recorder = Recorder(bus, McapSink(path, RUN), dt_ns=DT_NS)  # type: ignore[arg-type]
+    recorder = Recorder(bus, McapSink(path, run), dt_ns=DT_NS)  # type: ignore[arg-type]
     recorder.start()
     try:
         for name, payload, writer in items:
@@ -379,6 +379,56 @@ def test_missing_message_is_a_divergence(tmp_path: Path) -> None:
     mismatch = compare(read(a), read(b)).mismatch
     assert mismatch is not None and (mismatch.tick, mismatch.key, mismatch.got) == (1, "world/collision", None)
     assert "replayed: nothing" in str(mismatch)
+
+
+def test_divergence_across_processors_says_so(tmp_path: Path) -> None:
+    """A mismatch between runs recorded on different processors names both: floating-point kernels may differ."""
+    changed = m.Poses(tick=3, poses={"ball": m.Pose(position=(9.0, 0.0, 0.0))})
+    a, b = tmp_path / "a.mcap", tmp_path / "b.mcap"
+    record(a, arrival(0, batches()), run={**RUN, "cpu": "Intel Xeon"})
+    record(b, arrival(0, batches({(3, "world/poses"): codec.encode(changed)})), run={**RUN, "cpu": "AMD EPYC"})
+    mismatch = compare(read(a), read(b)).mismatch
+    assert mismatch is not None and mismatch.note.startswith("processor: recorded with Intel Xeon, replayed with AMD EPYC")
+    assert "note: processor: recorded with Intel Xeon" in str(mismatch)
+    record(b, arrival(0, batches({(3, "world/poses"): codec.encode(changed)})), run={**RUN, "cpu": "Intel Xeon"})
+    assert compare(read(a), read(b)).mismatch.note == ""  # type: ignore[union-attr]
+
+
+def journalled(items: list[Item], every: int = 3) -> list[Item]:
+    """``items`` with the sim's tick and ledger messages sent as its journal would: a few ticks per message."""
+    out: list[Item] = []
+    entries: list[tuple[str, msgspec.Raw]] = []
+    ticks = 0
+    for name, payload, writer in items:
+        if name not in (keys.TICK.name, keys.LEDGER.name):
+            out.append((name, payload, writer))
+            continue
+        entries.append((name, msgspec.Raw(payload)))
+        ticks += name == keys.TICK.name
+        if ticks == every:
+            out.append(item(keys.JOURNAL, m.Journal(tick=0, entries=entries)))
+            entries, ticks = [], 0
+    if entries:
+        out.insert(len(out) - 1, item(keys.JOURNAL, m.Journal(tick=0, entries=entries)))  # before the outcome, as the master sends it
+    return out
+
+
+def test_journal_records_the_same_as_the_messages_it_holds(tmp_path: Path) -> None:
+    """Ticks and ledgers that come in the sim's journal are recorded exactly as if each had come alone."""
+    a, b = tmp_path / "a.mcap", tmp_path / "b.mcap"
+    record(a, arrival(0, batches()))
+    record(b, journalled(arrival(0, batches())))
+    assert sequence(b) == sequence(a)
+
+
+def test_journal_from_another_writer_is_rejected(tmp_path: Path) -> None:
+    """A journal written by anyone but the sim does not put its ticks in the recording: each is rejected."""
+    path = tmp_path / "j.mcap"
+    forged = m.Journal(tick=0, entries=[("tick", msgspec.Raw(codec.encode(m.Tick(tick=0, sim_time_ns=0, due=[], versions={}))))])
+    summary, _ = record(path, [("tick/journal", codec.encode(forged), "intruder"), *arrival(0, batches())])
+    rej = [codec.decode(keys.REJECTED("recorder"), r.payload) for r in read(path).records if r.topic == "diag/rejected/recorder"]
+    assert len(rej) == 1 and rej[0].writer == "intruder" and "a message written by sim" in rej[0].expected
+    assert summary["rejected"] == "1"
 
 
 class RealtimeFakeBus(FakeBus):
