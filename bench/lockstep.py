@@ -7,7 +7,10 @@ For N = 1, 3, 6 agent processes it measures ticks per second of
 * **ardoise**: ``ardoise launch`` with N ``idle`` agents, recording off and on
   (the sim's own measurement of its run loop, process start-up excluded);
 
-and prints the ratio ardoise / raw. Run: ``python bench/lockstep.py``.
+and prints the ratio ardoise / raw. Run: ``python bench/lockstep.py``; with ``--cpu``
+it also prints the µs of CPU each process spends per tick (sim, recorder, each agent;
+the raw master and each replier): the runs are CPU-bound on a small machine, so these
+say where a tick's time goes.
 The machine is shared and noisy: compare ratios within one run, not absolute
 figures across runs.
 """
@@ -16,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 import tempfile
@@ -64,7 +68,7 @@ REPLIER = textwrap.dedent(
 )
 
 
-def raw_lockstep(n: int, ticks: int, work: bool = False) -> float:
+def raw_lockstep(n: int, ticks: int, work: bool = False, cpu: dict[str, float] | None = None) -> float:
     """Plain zenoh lockstep; with ``work``, each side also does ardoise's codec work per message
     (the master encodes a Tick and decodes each reply, each replier decodes the tick, steps an
     idle agent and encodes its contribution): the floor of any validating Python protocol."""
@@ -111,21 +115,109 @@ def raw_lockstep(n: int, ticks: int, work: bool = False) -> float:
             count[0] = 0
             pub.put(payload(w))
             got.wait(5)
-        t0 = time.perf_counter()
-        for t in range(ticks):
-            got.clear()
-            with lock:
-                count[0] = 0
-            pub.put(payload(t))
-            if not got.wait(10):
-                raise RuntimeError(f"raw lockstep: tick {t} got {count[0]}/{n} replies")
-        elapsed = time.perf_counter() - t0
+        sampler = CpuSampler(lambda: {"master": [os.getpid()], "replier": [p.pid for p in procs]})
+        with sampler:
+            t0 = time.perf_counter()
+            for t in range(ticks):
+                got.clear()
+                with lock:
+                    count[0] = 0
+                pub.put(payload(t))
+                if not got.wait(10):
+                    raise RuntimeError(f"raw lockstep: tick {t} got {count[0]}/{n} replies")
+            elapsed = time.perf_counter() - t0
+        if cpu is not None:
+            cpu.update(sampler.per_tick(ticks / elapsed))
         pub.put(b"stop")
         for p in procs:
             p.wait(timeout=30)
         sub.undeclare()
         lsub.undeclare()
     return ticks / elapsed
+
+
+class CpuSampler:
+    """CPU time of the processes of a run, per role, in its steady state (from /proc).
+
+    Every ``period_s`` it reads the user + system time of the processes ``find()`` names
+    (role -> pids); the intervals whose total is at least 80 % of the busiest one are the
+    steady state (start-up and shut-down left out). :meth:`per_tick` turns that into µs of
+    CPU per tick of each process of a role, at the run's tick rate.
+    """
+
+    def __init__(self, find, period_s: float = 0.25) -> None:  # type: ignore[no-untyped-def]
+        self.find, self.period_s = find, period_s
+        self._stop = threading.Event()
+        self._intervals: list[dict[str, tuple[float, int]]] = []  # role -> (cpu seconds in the interval, processes)
+        self._thread = threading.Thread(target=self._run, daemon=True)
+
+    def __enter__(self) -> "CpuSampler":
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stop.set()
+        self._thread.join()
+
+    @staticmethod
+    def _cpu(pid: int) -> float | None:
+        try:
+            fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+        except (OSError, IndexError):
+            return None
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+    def _read(self) -> dict[str, dict[int, float]]:
+        out: dict[str, dict[int, float]] = {}
+        for role, pids in self.find().items():
+            for pid in pids:
+                c = self._cpu(pid)
+                if c is not None:
+                    out.setdefault(role, {})[pid] = c
+        return out
+
+    def _run(self) -> None:
+        last = self._read()
+        while not self._stop.wait(self.period_s):
+            now = self._read()
+            interval = {}
+            for role, cpus in now.items():
+                before = last.get(role, {})
+                common = [pid for pid in cpus if pid in before]
+                if common:
+                    interval[role] = (sum(cpus[p] - before[p] for p in common), len(common))
+            self._intervals.append(interval)
+            last = now
+
+    def per_tick(self, ticks_per_s: float) -> dict[str, float]:
+        """µs of CPU per tick of one process of each role (the mean over the role's processes)."""
+        totals = [sum(c for c, _ in iv.values()) for iv in self._intervals]
+        if not totals or max(totals) <= 0:
+            return {}
+        steady = [iv for iv, t in zip(self._intervals, totals) if t >= 0.8 * max(totals)]
+        out: dict[str, float] = {}
+        for role in sorted({r for iv in steady for r in iv}):
+            cpu = sum(iv[role][0] / iv[role][1] for iv in steady if role in iv)
+            n = sum(1 for iv in steady if role in iv)
+            out[role] = cpu / (n * self.period_s) / ticks_per_s * 1e6
+        return out
+
+
+def _children_by_role(folder: Path) -> dict[str, list[int]]:
+    """The ardoise processes of the run launched from ``folder``, by role (sim, recorder, agent)."""
+    roles: dict[str, list[int]] = {}
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            argv = (entry / "cmdline").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        if b"ardoise.cli" not in argv or not any(str(folder).encode() in a for a in argv):
+            continue
+        command = argv[argv.index(b"ardoise.cli") + 1].decode()
+        roles.setdefault({"record": "recorder"}.get(command, command), []).append(int(entry.name))
+    return roles
 
 
 SCENE = """
@@ -137,7 +229,7 @@ target: {position: [10, 0, 0]}
 """
 
 
-def ardoise_lockstep(n: int, ticks: int, record: bool, out: Path) -> float:
+def ardoise_lockstep(n: int, ticks: int, record: bool, out: Path, cpu: dict[str, float] | None = None) -> float:
     folder = Path(tempfile.mkdtemp(prefix="ardoise-bench-"))
     (folder / "scene.yaml").write_text(SCENE)
     agents = "\n".join(f"  - {{name: a{i}, kind: idle}}" for i in range(n))
@@ -147,10 +239,15 @@ def ardoise_lockstep(n: int, ticks: int, record: bool, out: Path) -> float:
     )
     launch = launchfile.load(folder / "launch.yaml")
     rec = out / f"{launch.run_id}.mcap" if record else None
-    result = launcher.run(launch, out, recording=rec, quiet=True)
+    sampler = CpuSampler(lambda: _children_by_role(folder))
+    with sampler:
+        result = launcher.run(launch, out, recording=rec, quiet=True)
     if result.code != 0 or not result.outcome:
         raise RuntimeError(f"ardoise run failed: {result.failures}\n" + "\n".join(l for _, l in result.lines[-20:]))
-    return float(result.outcome["ticks_per_s"])
+    rate = float(result.outcome["ticks_per_s"])
+    if cpu is not None:
+        cpu.update(sampler.per_tick(rate))
+    return rate
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -159,6 +256,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--agents", type=int, nargs="*", default=[1, 3, 6])
     p.add_argument("--repeat", type=int, default=1, help="interleaved repetitions; the best of each is kept")
     p.add_argument("--out", default=None, help="where recordings go (default: a temporary folder)")
+    p.add_argument("--cpu", action="store_true", help="also print µs of CPU per tick of each process, by role (steady state, from /proc)")
     args = p.parse_args(argv)
     out = Path(args.out or tempfile.mkdtemp(prefix="ardoise-bench-runs-"))
     rows = []
@@ -167,14 +265,22 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{'N':>3} {'raw':>9} {'raw+codec':>10} {'ratio':>6} {'ardoise':>9} {'ratio':>6} {'ardoise+rec':>12} {'ratio':>6}")
     for n in args.agents:
         raw = codec_floor = plain = rec = 0.0
+        cpus: dict[str, dict[str, float]] = {"raw": {}, "raw+codec": {}, "ardoise": {}, "ardoise+rec": {}}
         for _ in range(args.repeat):  # interleave so that machine noise hits all of them alike
-            raw = max(raw, raw_lockstep(n, args.ticks))
-            codec_floor = max(codec_floor, raw_lockstep(n, args.ticks, work=True))
-            plain = max(plain, ardoise_lockstep(n, args.ticks, False, out))
-            rec = max(rec, ardoise_lockstep(n, args.ticks, True, out))
+            raw = max(raw, raw_lockstep(n, args.ticks, cpu=cpus["raw"]))
+            codec_floor = max(codec_floor, raw_lockstep(n, args.ticks, work=True, cpu=cpus["raw+codec"]))
+            plain = max(plain, ardoise_lockstep(n, args.ticks, False, out, cpu=cpus["ardoise"]))
+            rec = max(rec, ardoise_lockstep(n, args.ticks, True, out, cpu=cpus["ardoise+rec"]))
         rows.append({"agents": n, "raw": raw, "raw_codec": codec_floor, "ardoise": plain, "ardoise_recording": rec,
                      "ratio_codec": codec_floor / raw, "ratio": plain / raw, "ratio_recording": rec / raw})
         print(f"{n:>3} {raw:>9.0f} {codec_floor:>10.0f} {codec_floor / raw:>6.2f} {plain:>9.0f} {plain / raw:>6.2f} {rec:>12.0f} {rec / raw:>6.2f}", flush=True)
+        if args.cpu:
+            for label, roles in cpus.items():
+                count = {"replier": n, "agent": n}
+                total = sum(us * count.get(role, 1) for role, us in roles.items())
+                parts = "  ".join(f"{role} {us:.0f}" + (f" (x{count[role]})" if role in count else "") for role, us in roles.items())
+                print(f"    cpu µs/tick {label:<12} total {total:5.0f}:  {parts}", flush=True)
+        rows[-1]["cpu_us_per_tick"] = cpus
     print(json.dumps(rows))
     return 0
 

@@ -148,6 +148,11 @@ def children_of(
             kids.append(Child(d.name, python_argv("device", d.name, *common(d.name)), d.restart, d.max_restarts, env))
     if only is not None:
         kids = [k for k in kids if k.name in only]
+    names = {k.name for k in kids}
+    if "view" in names and "sim" in names:  # the launch's view sees the run from its first tick
+        for k in kids:
+            if k.name == "sim":
+                k.argv += ["--wait-for", "view"]
     return kids
 
 

@@ -53,7 +53,7 @@ def world_of(launch: launchfile.Launch, scene: m.Scene) -> World:
     return World(scene)
 
 
-def run(bus_config: BusConfig, launch: launchfile.Launch, schedule: ReplaySchedule | None = None) -> int:
+def run(bus_config: BusConfig, launch: launchfile.Launch, schedule: ReplaySchedule | None = None, also_wait_for: tuple[str, ...] = ()) -> int:
     cfg = master_config(launch)
     if schedule is not None:
         scene = codec.decode(keys.SCENE, schedule.scene, "recording")
@@ -83,13 +83,22 @@ def run(bus_config: BusConfig, launch: launchfile.Launch, schedule: ReplaySchedu
             log.error("%s", exc)
             return 2
     try:
-        return _run(bus_config, launch, cfg, scene, schedule, plant, world)
+        return _run(bus_config, launch, cfg, scene, schedule, plant, world, also_wait_for)
     finally:
         if plant is not None:
             plant.close()
 
 
-def _run(bus_config: BusConfig, launch: launchfile.Launch, cfg: MasterConfig, scene: m.Scene, schedule: ReplaySchedule | None, plant: Plant | None, world: World | None = None) -> int:
+def _run(
+    bus_config: BusConfig,
+    launch: launchfile.Launch,
+    cfg: MasterConfig,
+    scene: m.Scene,
+    schedule: ReplaySchedule | None,
+    plant: Plant | None,
+    world: World | None = None,
+    also_wait_for: tuple[str, ...] = (),
+) -> int:
     with Bus(bus_config, launch.run_id, "sim") as bus:
         master = Master(bus, cfg, world if world is not None else World(scene), schedule, plant=plant)
         process.on_signals(lambda: master.stop("stopped by signal"))
@@ -98,6 +107,7 @@ def _run(bus_config: BusConfig, launch: launchfile.Launch, cfg: MasterConfig, sc
             wait_for += [d.name for d in launch.spec.devices]
         if launch.spec.record.enabled:
             wait_for.append("recorder")
+        wait_for += also_wait_for  # e.g. the launch's live view: it sees the run from its first tick
         missing = master.start(wait_for)
         process.settle()
         if missing:
@@ -128,6 +138,7 @@ def _run(bus_config: BusConfig, launch: launchfile.Launch, cfg: MasterConfig, sc
 def main(argv: list[str] | None = None) -> int:
     p = process.parser("ardoise sim", "the simulation process (master agent)")
     p.add_argument("--replay", default=None, help="re-simulate against this recording's inputs and ledger")
+    p.add_argument("--wait-for", action="append", default=[], metavar="PROCESS", help="also wait for this process's liveliness before tick 0 (the launch's live view)")
     args = p.parse_args(argv)
     process.setup_logging(args.log_level)
     launch = process.read_launch(args.launch_json)
@@ -136,7 +147,7 @@ def main(argv: list[str] | None = None) -> int:
         from ardoise.recordings.schedule import schedule_from
 
         schedule = schedule_from(args.replay)
-    return run(process.bus_from_args(args), launch, schedule)
+    return run(process.bus_from_args(args), launch, schedule, tuple(args.wait_for))
 
 
 if __name__ == "__main__":

@@ -222,3 +222,17 @@ def test_missing_launch_file(tmp_path: Path) -> None:
     with pytest.raises(SpecError) as info:
         launch.load(tmp_path / "none.yaml")
     assert str(info.value) == f"{tmp_path / 'none.yaml'}: no such file (expected a YAML LaunchSpec file)"
+
+
+def test_the_sim_waits_for_the_launch_view_only_where_both_run(tmp_path: Path) -> None:
+    """With --view the sim waits for the view's liveliness (it sees the run from tick 0); a host
+    that starts the sim but not the view does not make it wait for one."""
+    from ardoise.bus.launcher import children_of
+
+    run = launch.load(SCENARIOS / "trap" / "launch.yaml", run_id="trap-view")
+    sim_argv = lambda kids: next(k.argv for k in kids if k.name == "sim")  # noqa: E731
+    with_view = children_of(run, tmp_path / "l.json", [], tmp_path / "r.mcap", view=tmp_path / "v.rrd")
+    assert "view" in {k.name for k in with_view} and sim_argv(with_view)[-2:] == ["--wait-for", "view"]
+    assert "--wait-for" not in sim_argv(children_of(run, tmp_path / "l.json", [], tmp_path / "r.mcap"))
+    elsewhere = children_of(run, tmp_path / "l.json", [], tmp_path / "r.mcap", view=tmp_path / "v.rrd", only={"sim", "recorder"})
+    assert "--wait-for" not in sim_argv(elsewhere)
