@@ -127,7 +127,7 @@ def raw_lockstep(n: int, ticks: int, work: bool = False, cpu: dict[str, float] |
                     raise RuntimeError(f"raw lockstep: tick {t} got {count[0]}/{n} replies")
             elapsed = time.perf_counter() - t0
         if cpu is not None:
-            cpu.update(sampler.per_tick(ticks / elapsed))
+            cpu.update(sampler.per_tick(ticks / elapsed, elapsed))
         pub.put(b"stop")
         for p in procs:
             p.wait(timeout=30)
@@ -137,18 +137,19 @@ def raw_lockstep(n: int, ticks: int, work: bool = False, cpu: dict[str, float] |
 
 
 class CpuSampler:
-    """CPU time of the processes of a run, per role, in its steady state (from /proc).
+    """CPU time of the processes of a run, per role, over its tick loop (from /proc).
 
     Every ``period_s`` it reads the user + system time of the processes ``find()`` names
-    (role -> pids); the intervals whose total is at least 80 % of the busiest one are the
-    steady state (start-up and shut-down left out). :meth:`per_tick` turns that into µs of
-    CPU per tick of each process of a role, at the run's tick rate.
+    (role -> pids). :meth:`per_tick` keeps the intervals inside the tick loop (the last
+    ``loop_s`` seconds before the sampler stopped, less a margin at each end: start-up and
+    shut-down left out) and turns them into µs of CPU per tick of each process of a role.
     """
 
     def __init__(self, find, period_s: float = 0.25) -> None:  # type: ignore[no-untyped-def]
         self.find, self.period_s = find, period_s
         self._stop = threading.Event()
-        self._intervals: list[dict[str, tuple[float, int]]] = []  # role -> (cpu seconds in the interval, processes)
+        self._intervals: list[tuple[float, dict[str, tuple[float, int]]]] = []  # (end, role -> (cpu seconds, processes))
+        self._stopped = 0.0
         self._thread = threading.Thread(target=self._run, daemon=True)
 
     def __enter__(self) -> "CpuSampler":
@@ -156,6 +157,7 @@ class CpuSampler:
         return self
 
     def __exit__(self, *exc: object) -> None:
+        self._stopped = time.monotonic()
         self._stop.set()
         self._thread.join()
 
@@ -186,15 +188,14 @@ class CpuSampler:
                 common = [pid for pid in cpus if pid in before]
                 if common:
                     interval[role] = (sum(cpus[p] - before[p] for p in common), len(common))
-            self._intervals.append(interval)
+            self._intervals.append((time.monotonic(), interval))
             last = now
 
-    def per_tick(self, ticks_per_s: float) -> dict[str, float]:
+    def per_tick(self, ticks_per_s: float, loop_s: float) -> dict[str, float]:
         """µs of CPU per tick of one process of each role (the mean over the role's processes)."""
-        totals = [sum(c for c, _ in iv.values()) for iv in self._intervals]
-        if not totals or max(totals) <= 0:
-            return {}
-        steady = [iv for iv, t in zip(self._intervals, totals) if t >= 0.8 * max(totals)]
+        margin = min(0.5, loop_s / 5)
+        begin, end = self._stopped - loop_s + margin, self._stopped - margin
+        steady = [iv for t, iv in self._intervals if t - self.period_s >= begin and t <= end]
         out: dict[str, float] = {}
         for role in sorted({r for iv in steady for r in iv}):
             cpu = sum(iv[role][0] / iv[role][1] for iv in steady if role in iv)
@@ -203,8 +204,8 @@ class CpuSampler:
         return out
 
 
-def _children_by_role(folder: Path) -> dict[str, list[int]]:
-    """The ardoise processes of the run launched from ``folder``, by role (sim, recorder, agent)."""
+def _children_by_role(out: Path) -> dict[str, list[int]]:
+    """The ardoise processes of a run writing under ``out``, by role (sim, recorder, agent)."""
     roles: dict[str, list[int]] = {}
     for entry in Path("/proc").iterdir():
         if not entry.name.isdigit():
@@ -213,7 +214,7 @@ def _children_by_role(folder: Path) -> dict[str, list[int]]:
             argv = (entry / "cmdline").read_bytes().split(b"\0")
         except OSError:
             continue
-        if b"ardoise.cli" not in argv or not any(str(folder).encode() in a for a in argv):
+        if b"ardoise.cli" not in argv or not any(str(out).encode() in a for a in argv):
             continue
         command = argv[argv.index(b"ardoise.cli") + 1].decode()
         roles.setdefault({"record": "recorder"}.get(command, command), []).append(int(entry.name))
@@ -239,14 +240,14 @@ def ardoise_lockstep(n: int, ticks: int, record: bool, out: Path, cpu: dict[str,
     )
     launch = launchfile.load(folder / "launch.yaml")
     rec = out / f"{launch.run_id}.mcap" if record else None
-    sampler = CpuSampler(lambda: _children_by_role(folder))
+    sampler = CpuSampler(lambda: _children_by_role(out))
     with sampler:
         result = launcher.run(launch, out, recording=rec, quiet=True)
     if result.code != 0 or not result.outcome:
         raise RuntimeError(f"ardoise run failed: {result.failures}\n" + "\n".join(l for _, l in result.lines[-20:]))
     rate = float(result.outcome["ticks_per_s"])
     if cpu is not None:
-        cpu.update(sampler.per_tick(rate))
+        cpu.update(sampler.per_tick(rate, ticks / rate))
     return rate
 
 
