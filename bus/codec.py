@@ -9,8 +9,8 @@ same value always gives the same bytes, which replay relies on.
 from __future__ import annotations
 
 import json
-from functools import lru_cache
 from collections.abc import Callable
+from functools import lru_cache
 from typing import TypeVar
 
 import msgspec
