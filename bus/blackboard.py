@@ -117,19 +117,11 @@ class Bus:
         n = len(f"{keys.PREFIX}/{self.run}/")
         put = zenoh.SampleKind.PUT
         fast = codec.fast_decoder(what.type)
-        family_keys: dict[str, Key] = {}
-
-        def key_of(sample: zenoh.Sample) -> Key:
-            name = str(sample.key_expr)[n:]
-            key = family_keys.get(name)
-            if key is None:
-                key = family_keys[name] = what(what.owner(name) or "_")
-            return key
 
         def on_sample(sample: zenoh.Sample) -> None:
             if sample.kind != put:
                 return
-            key = what if single else key_of(sample)
+            key = what if single else what(what.owner(str(sample.key_expr)[n:]) or "_")
             payload = sample.payload.to_bytes()
             msg = fast(payload)
             who = _writer_of(sample) if writer or msg is None else ""

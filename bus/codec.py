@@ -54,6 +54,7 @@ def encode(msg: m.Message) -> bytes:
     return _encoder.encode(msg)
 
 
+@lru_cache(maxsize=None)
 def fast_decoder(type_: type[M]) -> Callable[[bytes], M | None]:
     """The fast path of :func:`decode` for one type: the message when ``payload`` is valid and
     starts with its schema tag (what this codec writes), else None (then :func:`decode` says why)."""
@@ -78,10 +79,11 @@ def _describe(payload: bytes) -> str:
 def decode(key: Key[M], payload: bytes, writer: str = "unknown writer") -> M:
     """Decode ``payload`` as ``key``'s type, or raise :class:`DecodeError`
     naming what was expected, what arrived and from whom."""
+    msg = fast_decoder(key.type)(payload)
+    if msg is not None:
+        return msg
     try:
         msg = _decoder(key.type).decode(payload)
-        if payload.startswith(_prefix(key.type)):
-            return msg
         # not our own encoder's field order: check that the tag is really there
         # (msgspec takes a missing tag for the expected one)
         if msgspec.json.decode(payload, type=_Header).schema == schema_tag(key.type):

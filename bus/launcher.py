@@ -135,6 +135,8 @@ def children_of(
     env = {"PYTHONPATH": os.pathsep.join(p for p in (launch.base_dir, os.environ.get("PYTHONPATH", "")) if p)}
     kids: list[Child] = []
     sim_args = ["--replay", str(replay)] if replay else []
+    if view is not None and (only is None or {"sim", "view"} <= only):
+        sim_args += ["--wait-for", "view"]  # the launch's view sees the run from its first tick
     kids.append(Child("sim", python_argv("sim", *common("sim"), *sim_args), env=env, essential=True))
     if recording is not None:
         extra = ["--replay-of", str(replay)] if replay else []
@@ -148,11 +150,6 @@ def children_of(
             kids.append(Child(d.name, python_argv("device", d.name, *common(d.name)), d.restart, d.max_restarts, env))
     if only is not None:
         kids = [k for k in kids if k.name in only]
-    names = {k.name for k in kids}
-    if "view" in names and "sim" in names:  # the launch's view sees the run from its first tick
-        for k in kids:
-            if k.name == "sim":
-                k.argv += ["--wait-for", "view"]
     return kids
 
 

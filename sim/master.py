@@ -455,8 +455,6 @@ class Master:
             self._advance()
             self._watch()
         outcome = self.world.outcome(self._tick)
-        with self._step:
-            self._flush_journal()
         self.store.put(keys.OUTCOME, outcome)
         return outcome
 
