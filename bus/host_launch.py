@@ -1,8 +1,8 @@
 """``ardoise launch <file> --host <name>``: one host's share of a multi-host run.
 
 The launcher opens the host's router (``bus/hosts.py``), then starts the processes
-placed on this host, which join the bus through it (clients when the run is secured,
-peers meshed on the host's loopback otherwise). On the sim's host (the primary) it makes the
+placed on this host, which join the bus through it when the run is secured (its clients),
+or as peers of the one mesh the sim is the hub of otherwise (``bus/hosts.py``). On the sim's host (the primary) it makes the
 run id and announces it with a liveliness token; the other hosts find the run
 through the primary's router (or are given ``--run-id``). The primary's launcher
 ends when the sim ends, as on one machine; another host's ends when its processes

@@ -6,9 +6,23 @@ sim's host). ``ardoise launch <file> --host <name>`` on each machine starts that
 host's share. Its launcher is the host's zenoh router: it listens on the host's
 ``address:port`` for the other hosts' routers (over mutual TLS when security is on)
 and connects to theirs (explicit endpoints, retried until they answer), and it
-listens on a loopback port for the host's own processes, which connect to it as
-clients. Every message between hosts crosses one router-to-router link; the tick
-protocol, the recording and replay are those of a one-machine run.
+listens on a loopback port for the host's own tools (panel, control, view).
+
+How the processes join depends on security:
+
+* **secured** (the default across hosts): every process is a client of its host's
+  router over a Unix socket; the router authenticates it and filters every message
+  through the access-control list, so every message between hosts crosses the
+  router-to-router link;
+* **unsecured**: every process is a peer, as on one machine. The sim listens on its
+  host's ``address:mesh_port`` (default ``port + 1``) and every process of every host
+  connects to it; gossip then meshes all the peers directly (each listens on its host's
+  address), so a message between hosts takes one TCP hop, as between two processes on
+  one machine, and the routers carry only discovery and the tools. Only the sim's host's
+  processes connect to their router, so the peers and that router form one peer
+  network, as in a one-machine routed run (no second router on it, no message twice).
+
+The tick protocol, the recording and replay are those of a one-machine run.
 
 A launch file with ``security`` but no hosts runs the same way on one implicit host
 (``local``, on loopback), so that authentication and access control can be used on
@@ -77,7 +91,7 @@ class HostPlan:
     host: str
     router: BusConfig  # the launcher's own session
     local: list[str]  # the processes placed on this host
-    local_endpoint: str  # where they connect (loopback)
+    local_endpoint: str  # where the host's tools connect (loopback), and unsecured, the sim's host's processes
     child_configs: dict[str, BusConfig]
     primary: bool  # the sim's host: it ends the run and reports the outcome
 
@@ -103,9 +117,7 @@ def plan(launch: launchfile.Launch, host: str, run_dir: Path, view: bool = False
     router_file = None
     child_files: dict[str, str | None] = {name: None for name in local}
     # Secured, every process logs in to its router and every message passes it (the ACL is
-    # enforced there): the processes are clients. Unsecured, they are peers that mesh on the
-    # host's loopback (gossip) and reach the other hosts through the router: one hop less for
-    # local traffic.
+    # enforced there): the processes are clients. Unsecured, they are peers (module docstring).
     peers = sec is None
     if sec is not None:
         secrets = security.Secrets.load(launch)
@@ -116,8 +128,29 @@ def plan(launch: launchfile.Launch, host: str, run_dir: Path, view: bool = False
         for name in local:
             child_files[name] = str(security.write_config(run_dir / "bus" / f"{name}.json5", security.client_config(name, sec, secrets)))
     router = BusConfig(mode="router", listen=listen, connect=connect, config_file=router_file)
-    if peers:
+    if peers and spec.hosts:
+        children = {name: _mesh_peer(name, host, hosts, places["sim"], local_endpoint) for name in local}
+    elif peers:
         children = {name: BusConfig(mode="peer", listen=["tcp/127.0.0.1:0"], connect=[local_endpoint], config_file=child_files[name]) for name in local}
     else:
         children = {name: BusConfig(mode="client", listen=[], connect=[f"unixsock-stream/{sock}"], config_file=child_files[name]) for name in local}
     return HostPlan(host, router, local, local_endpoint, children, places["sim"] == host)
+
+
+def mesh_endpoint(hosts: dict[str, launchfile.HostEntry], sim_host: str) -> str:
+    """Where the sim of an unsecured multi-host run listens for every host's processes."""
+    h = hosts[sim_host]
+    return f"tcp/{h.address}:{h.mesh}"
+
+
+def _mesh_peer(name: str, host: str, hosts: dict[str, launchfile.HostEntry], sim_host: str, local_endpoint: str) -> BusConfig:
+    """An unsecured multi-host run's process: a peer of the one mesh the sim is the hub of.
+
+    It listens on its host's address (the locator gossip hands the other peers must be
+    reachable from every host) and connects to the sim; on the sim's host it also connects
+    to the router, which joins the host's tools to the mesh.
+    """
+    hub = mesh_endpoint(hosts, sim_host)
+    listen = [hub] if name == "sim" else [f"tcp/{hosts[host].address}:0"]
+    connect = ([local_endpoint] if host == sim_host else []) + ([] if name == "sim" else [hub])
+    return BusConfig(mode="peer", listen=listen, connect=connect)
