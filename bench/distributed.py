@@ -9,8 +9,8 @@ agents, recording on) is launched, interleaved, ``--repeat`` times as:
   multi-host run, all in host a;
 * **two hosts**: half the agents on host b, over the veth link;
 
-each with security off (the processes of both hosts are peers of one mesh whose hub is the
-sim: a message between hosts takes one TCP hop, no router) and on (mutual TLS between the
+each with security off (the processes of both hosts are peers of one mesh, introduced by the
+sim's host's router: a message between hosts takes one TCP hop, no router) and on (mutual TLS between the
 routers, user/password, access control, the default across hosts: the processes are clients of
 their host's router, which filters every message, so traffic between hosts crosses both routers).
 

@@ -2,7 +2,7 @@
 
 The launcher opens the host's router (``bus/hosts.py``), then starts the processes
 placed on this host, which join the bus through it when the run is secured (its clients),
-or as peers of the one mesh the sim is the hub of otherwise (``bus/hosts.py``). On the sim's host (the primary) it makes the
+or as peers of one mesh of all hosts' processes otherwise (``bus/hosts.py``). On the sim's host (the primary) it makes the
 run id and announces it with a liveliness token; the other hosts find the run
 through the primary's router (or are given ``--run-id``). The primary's launcher
 ends when the sim ends, as on one machine; another host's ends when its processes

@@ -14,13 +14,13 @@ How the processes join depends on security:
   router over a Unix socket; the router authenticates it and filters every message
   through the access-control list, so every message between hosts crosses the
   router-to-router link;
-* **unsecured**: every process is a peer, as on one machine. The sim listens on its
-  host's ``address:mesh_port`` (default ``port + 1``) and every process of every host
-  connects to it; gossip then meshes all the peers directly (each listens on its host's
-  address), so a message between hosts takes one TCP hop, as between two processes on
-  one machine, and the routers carry only discovery and the tools. Only the sim's host's
-  processes connect to their router, so the peers and that router form one peer
-  network, as in a one-machine routed run (no second router on it, no message twice).
+* **unsecured**: every process is a peer, as on one machine, listening on its host's
+  address. All of them connect to the sim's host's router (the others over the network,
+  on its ``address:port``), which hands each the others' locators (gossip): the peers of
+  every host mesh directly, so a message between hosts takes one TCP hop, as between two
+  processes on one machine, and no router forwards the run's traffic. That router is the
+  only one on the peer network (no message twice); it sees every process's declarations
+  and passes them on to the other routers, for their hosts' tools and launchers.
 
 The tick protocol, the recording and replay are those of a one-machine run.
 
@@ -129,7 +129,7 @@ def plan(launch: launchfile.Launch, host: str, run_dir: Path, view: bool = False
             child_files[name] = str(security.write_config(run_dir / "bus" / f"{name}.json5", security.client_config(name, sec, secrets)))
     router = BusConfig(mode="router", listen=listen, connect=connect, config_file=router_file)
     if peers and spec.hosts:
-        children = {name: _mesh_peer(name, host, hosts, places["sim"], local_endpoint) for name in local}
+        children = {name: _mesh_peer(host, hosts, places["sim"], local_endpoint) for name in local}
     elif peers:
         children = {name: BusConfig(mode="peer", listen=["tcp/127.0.0.1:0"], connect=[local_endpoint], config_file=child_files[name]) for name in local}
     else:
@@ -137,20 +137,12 @@ def plan(launch: launchfile.Launch, host: str, run_dir: Path, view: bool = False
     return HostPlan(host, router, local, local_endpoint, children, places["sim"] == host)
 
 
-def mesh_endpoint(hosts: dict[str, launchfile.HostEntry], sim_host: str) -> str:
-    """Where the sim of an unsecured multi-host run listens for every host's processes."""
-    h = hosts[sim_host]
-    return f"tcp/{h.address}:{h.mesh}"
-
-
-def _mesh_peer(name: str, host: str, hosts: dict[str, launchfile.HostEntry], sim_host: str, local_endpoint: str) -> BusConfig:
-    """An unsecured multi-host run's process: a peer of the one mesh the sim is the hub of.
+def _mesh_peer(host: str, hosts: dict[str, launchfile.HostEntry], sim_host: str, local_endpoint: str) -> BusConfig:
+    """An unsecured multi-host run's process: a peer of the one mesh of all hosts' processes.
 
     It listens on its host's address (the locator gossip hands the other peers must be
-    reachable from every host) and connects to the sim; on the sim's host it also connects
-    to the router, which joins the host's tools to the mesh.
+    reachable from every host) and connects to the sim's host's router: on that host at
+    its loopback endpoint, from the others at its ``address:port``.
     """
-    hub = mesh_endpoint(hosts, sim_host)
-    listen = [hub] if name == "sim" else [f"tcp/{hosts[host].address}:0"]
-    connect = ([local_endpoint] if host == sim_host else []) + ([] if name == "sim" else [hub])
-    return BusConfig(mode="peer", listen=listen, connect=connect)
+    hub = local_endpoint if host == sim_host else endpoint(hosts[sim_host], tls=False)
+    return BusConfig(mode="peer", listen=[f"tcp/{hosts[host].address}:0"], connect=[hub])

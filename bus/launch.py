@@ -20,7 +20,7 @@ fmus:                      # plant dynamics as co-simulation FMUs (sim/fmu_launc
   - {name: joint, file: joint.fmu, inputs: {torque: "input/spacemouse.sample.translation[0]"}, outputs: [angle]}
 record: {enabled: true, path: "{out}/{run}.mcap"}   # {out}: the --out folder (default runs/)
 hosts:                     # optional: processes spread over machines (bus/hosts.py)
-  physics: {address: 10.0.0.1}         # each host runs a zenoh router on address:port (default 7447); unsecured, the sim listens on mesh_port (port + 1)
+  physics: {address: 10.0.0.1}         # each host runs a zenoh router on address:port (default 7447)
   agents: {address: 10.0.0.2}
 sim_host: physics          # default: the first host; record.host defaults to it too
 security: {tls: true, auth: true, acl: true}  # across hosts the default; certificates from `ardoise certs`
@@ -100,11 +100,6 @@ class HostEntry(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
 
     address: str  # the address the other hosts reach it on (an IP or a DNS name)
     port: int = 7447
-    mesh_port: int | None = None  # unsecured runs, the sim's host: where the sim listens for every host's processes (default: port + 1)
-
-    @property
-    def mesh(self) -> int:
-        return self.mesh_port if self.mesh_port is not None else self.port + 1
 
 
 class SecurityEntry(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
@@ -215,18 +210,6 @@ def _check_hosts(spec: LaunchSpec, err) -> None:  # type: ignore[no-untyped-def]
             raise err(("hosts", name), f"a host name must be letters, digits, '-' or '_', got {name!r}")
         if not 0 < h.port < 65536:
             raise err(("hosts", name, "port"), f"must be a TCP port 1..65535, got {h.port}")
-    sim_host = spec.sim_host or next(iter(spec.hosts), None)
-    unsecured = spec.security is not None and not (spec.security.tls or spec.security.auth or spec.security.acl)
-    taken: dict[tuple[str, int], str] = {}  # (address, port) -> what listens there
-    for name, h in spec.hosts.items():
-        ports = [("port", h.port)] + ([("mesh_port", h.mesh)] if unsecured and name == sim_host else [])
-        for field, port in ports:
-            where = ("hosts", name, field if field == "port" or h.mesh_port is not None else "port")
-            if not 0 < port < 65536:
-                raise err(where, f"{field} must be a TCP port 1..65535, got {port}" + (" (port + 1)" if field == "mesh_port" and h.mesh_port is None else ""))
-            other = taken.setdefault((h.address, port), f"{name}.{field}")
-            if other != f"{name}.{field}":
-                raise err(where, f"{h.address}:{port} is already host {other}'s (unsecured, the sim's host also listens on mesh_port, default port + 1): expected a port free on {h.address}")
     expected = f"one of the hosts declared under hosts: ({', '.join(names)})" if names else "no host: this launch file declares no hosts"
     placed = [(("sim_host",), spec.sim_host), (("record", "host"), spec.record.host)]
     placed += [(("agents", i, "host"), a.host) for i, a in enumerate(spec.agents)]

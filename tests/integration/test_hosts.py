@@ -93,10 +93,15 @@ def test_a_run_over_two_hosts_reaches_its_goal_and_replays_bit_exact_on_one(host
     assert "identical" in p.stdout
 
 
-def _links_to(hosts: TwoHosts, port: int) -> list[str]:
-    """Host b's established TCP connections to host a's ``port`` (``ss``, inside b's namespace)."""
-    p = subprocess.run(hosts.b.argv("ss", "-Htn", "state", "established", "dst", f"{hosts.a.address}:{port}"), capture_output=True, text=True, check=True)
-    return [line for line in p.stdout.splitlines() if line.strip()]
+def _direct_links(hosts: TwoHosts, router_port: int = 7447) -> list[str]:
+    """Host b's established TCP connections to host a that are not a router's (``ss`` in b's namespace)."""
+    p = subprocess.run(hosts.b.argv("ss", "-Htn", "state", "established"), capture_output=True, text=True, check=True)
+    out = []
+    for line in p.stdout.splitlines():
+        local, peer = line.split()[2:4]
+        if peer.rsplit(":", 1)[0] == hosts.a.address and f":{router_port}" not in (local[-5:], peer[-5:]):
+            out.append(line)
+    return out
 
 
 @pytest.mark.parametrize("secured", [True, False], ids=["routed-auth", "mesh-unsecured"])
@@ -104,8 +109,8 @@ def test_the_link_cut_mid_run_holds_the_barrier_and_loses_nothing(hosts: TwoHost
     """The veth link goes down for 3 s mid-run: the lockstep master waits at the barrier (a stall
     naming host b's agents is recorded), the run resumes when the link is back, every tick and every
     due contribution is there, and the recording replays bit-exact. Secured (password auth), host
-    b's processes reach the sim through both routers; unsecured, they are peers connected to the
-    sim's mesh port directly (seen with ``ss``), and the cut takes those links down too."""
+    b's processes reach the sim through both routers; unsecured, they are peers linked directly to
+    host a's (seen with ``ss``), and the cut takes those links down too."""
     ticks = 2500
     security = "{tls: false, auth: true, acl: false}" if secured else "{tls: false, auth: false, acl: false}"
     launch = launch_yaml(tmp_path / "run", hosts, body(ticks, False), security=security)
@@ -118,11 +123,12 @@ def test_the_link_cut_mid_run_holds_the_barrier_and_loses_nothing(hosts: TwoHost
         wait_for(lambda: "processes of host a alive" in log.read_text() or a.poll() is not None, 90, "host a's processes alive")
         wait_for(lambda: (rec.exists() and rec.stat().st_size > 20_000) or a.poll() is not None, 90, "ticks being recorded")
         assert a.poll() is None, log.read_text()
-        direct = _links_to(hosts, 7448)  # the sim's mesh port (port + 1)
+        wait_for(lambda: "all 3 processes of host b alive" in (tmp_path / "b.log").read_text(), 90, "host b's launcher sees its processes")
+        direct = _direct_links(hosts)
         if secured:
             assert not direct, direct  # every message between the hosts crosses the routers' link
         else:
-            assert len(direct) >= 3, direct  # repulsion, attraction, spacemouse: each its own link to the sim
+            assert len(direct) >= 9, direct  # repulsion, attraction, spacemouse: each linked to sim, recorder, operator
         hosts.link(up=False)
         try:
             threading.Event().wait(3.0)  # the outage itself (not a synchronisation)

@@ -109,15 +109,14 @@ def test_a_host_plan_connects_the_routers_and_the_local_processes(tmp_path: Path
     assert plan.router.mode == "router" and plan.router.listen[0] == "tcp/10.0.0.2:7500"
     assert plan.router.connect == ["tcp/10.0.0.1:7447"]
     assert sorted(plan.local) == ["repulsion", "spacemouse"] and not plan.primary
-    # no security: the processes are peers of one mesh whose hub is the sim, on a's mesh port;
-    # away from the sim's host they do not join their router (one router on the peer network)
+    # no security: the processes of every host are peers of one mesh, introduced (gossip) by the
+    # sim's host's router, the only router on it; they listen where the other host reaches them
     repulsion = plan.child_configs["repulsion"]
-    assert repulsion.mode == "peer" and repulsion.connect == ["tcp/10.0.0.1:7448"]
-    assert repulsion.listen == ["tcp/10.0.0.2:0"]  # reachable from the other host, for gossip
+    assert repulsion.mode == "peer" and repulsion.connect == ["tcp/10.0.0.1:7447"]
+    assert repulsion.listen == ["tcp/10.0.0.2:0"]
     primary = hosts.plan(launch, "a", tmp_path / "run-a")
-    assert primary.child_configs["sim"].listen == ["tcp/10.0.0.1:7448"] and primary.child_configs["sim"].connect == [primary.local_endpoint]
-    assert primary.child_configs["attraction"].connect == [primary.local_endpoint, "tcp/10.0.0.1:7448"]
-    assert primary.child_configs["recorder"].listen == ["tcp/10.0.0.1:0"]
+    assert {n: c.connect for n, c in primary.child_configs.items()} == {n: [primary.local_endpoint] for n in ("sim", "recorder", "attraction")}
+    assert primary.child_configs["sim"].listen == ["tcp/10.0.0.1:0"]
     secured = load(tmp_path, HEAD + AGENTS)
     security.generate(secured, security.certs_dir(secured), list(access.of_launch(secured)))
     plan = hosts.plan(secured, "b", tmp_path / "run2")
@@ -128,22 +127,3 @@ def test_a_host_plan_connects_the_routers_and_the_local_processes(tmp_path: Path
     with pytest.raises(SpecError, match="no host 'c'"):
         hosts.plan(launch, "c", tmp_path / "run")
 
-
-def test_an_unsecured_runs_mesh_port_is_checked_against_the_routers(tmp_path: Path) -> None:
-    off = "security: {tls: false, auth: false, acl: false}\n"
-    clash = f"""run: split
-scene: {TRAP / 'scene.yaml'}
-hosts:
-  a: {{address: 127.0.0.1}}
-  b: {{address: 127.0.0.1, port: 7448}}
-agents:
-  - {{name: repulsion, kind: repulsion, host: b}}
-"""
-    with pytest.raises(SpecError, match=r"hosts.b.port.*127.0.0.1:7448 is already host a.mesh_port"):
-        load(tmp_path, clash + off)
-    load(tmp_path, clash)  # secured: the processes go through the routers, no mesh port
-    moved = clash.replace("a: {address: 127.0.0.1}", "a: {address: 127.0.0.1, mesh_port: 7600}")
-    plan = hosts.plan(load(tmp_path, moved + off), "b", tmp_path / "run")
-    assert plan.child_configs["repulsion"].connect == ["tcp/127.0.0.1:7600"]
-    with pytest.raises(SpecError, match=r"mesh_port must be a TCP port 1..65535, got 70000"):
-        load(tmp_path, clash.replace("a: {address: 127.0.0.1}", "a: {address: 127.0.0.1, mesh_port: 70000}") + off)
