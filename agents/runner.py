@@ -7,6 +7,11 @@ the snapshot of exactly the versions the tick names (``Tick.versions``), calls
 finite values, and publishes it. A step that raises or breaks its declaration
 still answers the tick, with an empty contribution carrying the error, so the
 barrier closes and the run goes on; the error is logged and recorded.
+
+A lockstep master whose barrier stalls sends the open tick again (an outage longer than
+zenoh's lease loses what was in flight): the runner answers a tick it has answered with the
+same contribution bytes again, and, for a tick it holds without all the state its snapshot
+names, queries the master's store for the latest values (those the open tick names).
 """
 
 from __future__ import annotations
@@ -88,6 +93,8 @@ class AgentRunner:
         self._done = threading.Event()
         self._last_tick = -1
         self._announced = False
+        self._answered: tuple[int, bytes] | None = None  # (tick, contribution bytes) of the last answer
+        self._refreshing = False
         self.steps = 0
 
     # -- bus callbacks -----------------------------------------------------------------
@@ -107,8 +114,11 @@ class AgentRunner:
 
     def _on_tick(self, key: Key, tick: m.Tick, writer: str) -> None:
         with self._lock:
-            if tick.tick <= self._last_tick:
-                return  # a duplicate (late-join query and live sample)
+            if tick.tick < self._last_tick:
+                return
+            if tick.tick == self._last_tick:  # the master's resend of a stalled tick, or the late-join query's copy
+                self._resend(tick.tick)
+                return
             self._last_tick = tick.tick
             if not self._announced:
                 self._announce(tick.tick)
@@ -130,8 +140,31 @@ class AgentRunner:
                 return
             self._pending.popleft()
             msg = compute(self.agent, self.name, snapshot)
-            self.bus.put(keys.CONTRIBUTION(self.name), msg, express=True)
+            self._answered = (msg.tick, self.bus.put(keys.CONTRIBUTION(self.name), msg, express=True))
             self.steps += 1
+
+    def _resend(self, t: int) -> None:
+        """Tick ``t`` came again (lock held): answer it again, or fetch the state it waits for."""
+        if self._answered is not None and self._answered[0] == t:
+            self.bus.put_raw(keys.CONTRIBUTION(self.name), self._answered[1], express=True)  # the master keeps one per tick
+        elif self._pending and not self._refreshing:
+            self._refreshing = True
+            threading.Thread(target=self._refresh, name=f"{self.name}-refresh", daemon=True).start()
+
+    def _refresh(self) -> None:
+        """Query the latest state (a zenoh query cannot block a callback) and step what it completes."""
+        try:
+            wanted = {k.name: k for k in self._reads}
+            latest = self.bus.query_latest(names=list(wanted))
+            with self._lock:
+                for name, (payload, writer) in latest.items():
+                    try:
+                        self._remember(wanted[name], codec.decode(wanted[name], payload, writer))
+                    except DecodeError as exc:
+                        self.bus.reject(exc)
+                self._drain()
+        finally:
+            self._refreshing = False
 
     # -- life cycle --------------------------------------------------------------------------
     def _late_join(self) -> None:

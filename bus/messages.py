@@ -327,14 +327,17 @@ class Ledger(Message, frozen=True, tag="Ledger/1"):
     contributions: list[msgspec.Raw]
 
 
-class Journal(Message, frozen=True, tag="Journal/1"):
+class Journal(Message, frozen=True, tag="Journal/2"):
     """The master's own tick-protocol messages (``tick`` and ``tick/ledger``) for the
     recorder, in the order it produced them, a few ticks at a time: ``entries`` are
     ``[topic, message]`` with each message exactly as encoded (the ``tick`` bytes
     agents received). One bus message per few ticks instead of two per tick keeps
-    the recorder off the lockstep's critical path; ``tick`` is the last tick it holds."""
+    the recorder off the lockstep's critical path; ``tick`` is the tick open when it was
+    sent. ``seq`` numbers the journals of a run from 0: one sent again after a stall
+    (what an outage lost) is known by it and handled once."""
 
     entries: list[tuple[str, msgspec.Raw]]
+    seq: int = 0
 
 
 class AgentControl(msgspec.Struct, frozen=True, forbid_unknown_fields=True):

@@ -74,6 +74,7 @@ class DeviceBridge:
         self.done = threading.Event()
         self._ticking = threading.Event()  # the run has started
         self._last_tick = -1
+        self._last: tuple[keys.Key, int, bytes] | None = None  # the last sample published: key, tick, bytes
         self._buttons = 0
         self._lock = threading.Lock()
         self.published = 0
@@ -81,9 +82,9 @@ class DeviceBridge:
     # -- publishing -----------------------------------------------------------------------
     def _publish(self, sample: Sample) -> None:
         if isinstance(sample, m.MocapFrame):
-            self.bus.put(keys.MOCAP(self.name), sample, express=True)
+            self._last = (keys.MOCAP(self.name), sample.tick, self.bus.put(keys.MOCAP(self.name), sample, express=True))
         else:
-            self.bus.put(keys.DEVICE(self.name), sample, express=True)
+            self._last = (keys.DEVICE(self.name), sample.tick, self.bus.put(keys.DEVICE(self.name), sample, express=True))
             self._buttons_changed(sample)
         self.published += 1
 
@@ -102,7 +103,11 @@ class DeviceBridge:
     # -- tick-driven players ---------------------------------------------------------------
     def _on_tick(self, key: keys.Key, tick: m.Tick, writer: str) -> None:
         with self._lock:
-            if tick.tick <= self._last_tick:
+            if tick.tick < self._last_tick:
+                return
+            if tick.tick == self._last_tick:  # a stalled lockstep tick sent again: its sample may have been lost
+                if self.lockstep and self._last is not None and self._last[1] == tick.tick:
+                    self.bus.put_raw(self._last[0], self._last[2], express=True)  # the same bytes: the master and recorder keep one
                 return
             self._last_tick = tick.tick
         self._ticking.set()

@@ -58,6 +58,9 @@ class Recorder:
         self._ledgers: set[int] = set()  # ticks whose ledger has arrived
         self._written_up_to = -1
         self._newest = -1
+        self._journalled = -1  # the seq of the last journal handled (the master sends them in order)
+        self._last_sample: dict[str, bytes] = {}  # device key -> the last sample's bytes
+        self._held: dict[int, m.Journal] = {}  # journals that came after a gap, by seq
         self._stop_tick: int | None = None
         self._outcome: m.Outcome | None = None
         self.drops: dict[str, int] = defaultdict(int)
@@ -135,12 +138,12 @@ class Recorder:
             self._unpack(msg, writer)
             return
         if isinstance(msg, m.Journal):
-            for topic, raw in msg.entries:  # the master's tick and ledger messages, in the order it produced them
-                if topic in (keys.TICK.name, keys.LEDGER.name):
-                    self._handle(topic, bytes(raw), writer)
-                else:
-                    self._record_rejection(name, writer, f"entries on {keys.TICK.name} or {keys.LEDGER.name}", f"an entry on {topic!r}")
+            self._on_journal(name, msg, writer)
             return
+        if isinstance(msg, (m.DeviceSample, m.MocapFrame)):
+            if self._last_sample.get(name) == payload:
+                return  # a lockstep device's answer to a tick sent again: recorded once
+            self._last_sample[name] = payload
         tick = msg.tick if msg.tick >= 0 else max(self._newest, 0)
         if isinstance(msg, m.Rejection):
             self.rejected += 1
@@ -160,6 +163,23 @@ class Recorder:
         self._write_ready()
         if self._stop_tick is not None and self._outcome is not None:
             self.done.set()  # close() writes what is pending, in canonical order
+
+    def _on_journal(self, name: str, msg: m.Journal, writer: str) -> None:
+        """Handle journals in ``seq`` order, each once. After an outage past zenoh's lease the
+        master sends the unacknowledged ones again: one already handled is skipped (and
+        acknowledged again: the acknowledgement may be what was lost); one after a gap waits
+        for the journals before it."""
+        if msg.seq <= self._journalled:
+            self._ack()
+            return
+        self._held[msg.seq] = msg
+        while (nxt := self._held.pop(self._journalled + 1, None)) is not None:
+            for topic, raw in nxt.entries:  # the master's tick and ledger messages, in the order it produced them
+                if topic in (keys.TICK.name, keys.LEDGER.name):
+                    self._handle(topic, bytes(raw), writer)
+                else:
+                    self._record_rejection(name, writer, f"entries on {keys.TICK.name} or {keys.LEDGER.name}", f"an entry on {topic!r}")
+            self._journalled = nxt.seq
 
     def _unpack(self, ledger: m.Ledger, writer: str) -> None:
         """File each applied contribution, byte for byte, under its agent's channel."""

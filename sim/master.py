@@ -8,7 +8,9 @@ One loop per tick t:
 4. publish ``Tick(t)``: the due agents, the version of every key, and the
    ledger of the previous step (which contributions were applied, in order);
 5. wait: ``lockstep`` for every due contribution (a deadline logs and records a
-   :class:`~ardoise.bus.messages.Stall` naming who holds the barrier);
+   :class:`~ardoise.bus.messages.Stall` naming who holds the barrier, and sends the
+   tick again, and the journals the recorder has not acknowledged, so that a link
+   outage longer than zenoh's lease, which loses what was in flight, only delays the run);
    ``realtime`` until the tick's wall-clock end, late contributions being
    applied at the first later tick they are in for (recorded in the ledger);
    ``replay`` for exactly the contributions the recording's ledger lists;
@@ -111,6 +113,7 @@ class Master:
         self._finished = threading.Event()
         self._kick = threading.Event()  # wakes the watchdog: a stop request, or the end
         self._open: int | None = None  # the tick whose barrier is armed
+        self._closed = -1  # lockstep and replay: the last tick closed
         self._next = 0
         self._due: list[str] = []
         self._applied: list[m.Applied] = []
@@ -119,6 +122,8 @@ class Master:
         self._journal: list[tuple[str, msgspec.Raw]] = []  # TICK and LEDGER messages not yet sent to the recorder
         self._journal_ticks = 0
         self._journal_every = max(1, config.journal_every)
+        self._unacked: list[tuple[int, bytes]] = []  # journals sent and not yet acknowledged: (open tick, bytes)
+        self._journal_seq = 0
         self._opened_at = clock()
         self._last_tick = config.max_ticks
         self._world_version = -1
@@ -142,6 +147,8 @@ class Master:
             slot = (msg.tick, owner)
             if slot in self._inbox:
                 return  # a duplicate
+            if self.schedule is None and self._event_driven and msg.tick <= self._closed:
+                return  # lockstep: a copy of an answer already applied (sent again after a stalled tick)
             self._inbox[slot] = (msg, payload)
         if self.barrier.arrive((owner, msg.tick)):
             self._on_progress()
@@ -157,6 +164,8 @@ class Master:
             return
         with self._lock:
             last = self._samples.get(device)
+            if last is not None and msg == last:
+                return  # the same sample again: its device's answer to a tick sent again
             if last is not None and msg.seq <= last.seq:
                 self._reject(key.name, writer, f"seq > {last.seq} (strictly increasing)", f"seq {msg.seq}")
                 return
@@ -167,6 +176,8 @@ class Master:
 
     def _on_ack(self, key: keys.Key, msg: m.RecorderAck, writer: str) -> None:
         self._ack = max(self._ack, msg.tick)
+        with self._lock:
+            self._unacked = [j for j in self._unacked if j[0] > self._ack]
         if self._event_driven and self._open is None:
             self._advance()  # the master was waiting for the recorder
 
@@ -306,7 +317,10 @@ class Master:
         self._journal_ticks = 0
         if self._journal:
             entries, self._journal = self._journal, []
-            self.bus.put(keys.JOURNAL, m.Journal(tick=self._tick, entries=entries), express=True)
+            payload = self.bus.put(keys.JOURNAL, m.Journal(tick=self._tick, entries=entries, seq=self._journal_seq), express=True)
+            self._journal_seq += 1
+            with self._lock:
+                self._unacked.append((self._tick, payload))
 
     def _close_tick(self, t: int, got: list[tuple[m.Contribution, bytes]], late: list[str]) -> None:
         """Step 6: file the ledger (the contributions in the order applied, as received), combine, step the world."""
@@ -377,6 +391,7 @@ class Master:
                     t = self._open
                     with self._lock:
                         got = [self._inbox.pop(slot) for slot in self._wanted_now if slot in self._inbox]
+                        self._closed = t
                     late = list(self.schedule.late.get(t, [])) if self.schedule is not None else []
                     self._close_tick(t, got, late)
                     self._open = None
@@ -414,11 +429,21 @@ class Master:
                     break
                 if waited < cfg.deadline_s:
                     continue
+                with self._lock:
+                    unacked = [payload for _t, payload in self._unacked]
                 self._flush_journal()  # a stalled run: the recorder gets every tick up to the stall
                 t = self._tick
                 waiting = [name for name, _tick in self.barrier.waiting] or ["recorder (back-pressure)"]
                 with self._lock:
                     lost = [w for w in waiting if w in self.order and w not in self._alive]
+                tick_bytes = self.store.latest(keys.TICK.name) if self.barrier.waiting else None
+            # Sent again: what an outage past zenoh's lease lost in flight. The agents and devices
+            # answer a tick they have answered with the same bytes (the master keeps one per tick);
+            # the recorder skips the journals it has and acknowledges again.
+            if tick_bytes is not None:
+                self.bus.put_raw(keys.TICK, tick_bytes, express=True)
+            for payload in unacked:
+                self.bus.put_raw(keys.JOURNAL, payload, express=True)
             label = "replay tick" if self.schedule is not None else "tick"
             log.warning("%s %d: barrier held by %s after %.1f s%s", label, t, ", ".join(waiting), waited, f" (lost: {', '.join(lost)})" if lost else "")
             self.bus.put(keys.STALL, m.Stall(tick=t, waiting_for=waiting, waited_s=round(waited, 3), lost=lost))

@@ -104,13 +104,21 @@ def _direct_links(hosts: TwoHosts, router_port: int = 7447) -> list[str]:
     return out
 
 
-@pytest.mark.parametrize("secured", [True, False], ids=["routed-auth", "mesh-unsecured"])
-def test_the_link_cut_mid_run_holds_the_barrier_and_loses_nothing(hosts: TwoHosts, tmp_path: Path, secured: bool) -> None:
-    """The veth link goes down for 3 s mid-run: the lockstep master waits at the barrier (a stall
-    naming host b's agents is recorded), the run resumes when the link is back, every tick and every
-    due contribution is there, and the recording replays bit-exact. Secured (password auth), host
-    b's processes reach the sim through both routers; unsecured, they are peers linked directly to
-    host a's (seen with ``ss``), and the cut takes those links down too."""
+LEASE_S = 10.0  # zenoh's default lease: a link silent this long is closed, and what was in flight is lost
+
+
+@pytest.mark.parametrize(
+    ("secured", "outage_s"),
+    [(True, 3.0), (False, 3.0), (True, LEASE_S + 4), (False, LEASE_S + 4)],
+    ids=["routed-auth", "mesh-unsecured", "routed-auth-past-lease", "mesh-unsecured-past-lease"],
+)
+def test_the_link_cut_mid_run_holds_the_barrier_and_loses_nothing(hosts: TwoHosts, tmp_path: Path, secured: bool, outage_s: float) -> None:
+    """The veth link goes down mid-run: the lockstep master waits at the barrier (a stall naming
+    host b's agents is recorded), the run resumes when the link is back, every tick and every due
+    contribution is there, and the recording replays bit-exact. Secured (password auth), host b's
+    processes reach the sim through both routers; unsecured, they are peers linked directly to host
+    a's (seen with ``ss``), and the cut takes those links down too. Past zenoh's lease the links
+    close and what was in flight is lost: the master's resends of the stalled tick get it through."""
     ticks = 2500
     security = "{tls: false, auth: true, acl: false}" if secured else "{tls: false, auth: false, acl: false}"
     launch = launch_yaml(tmp_path / "run", hosts, body(ticks, False), security=security)
@@ -131,7 +139,7 @@ def test_the_link_cut_mid_run_holds_the_barrier_and_loses_nothing(hosts: TwoHost
             assert len(direct) >= 9, direct  # repulsion, attraction, spacemouse: each linked to sim, recorder, operator
         hosts.link(up=False)
         try:
-            threading.Event().wait(3.0)  # the outage itself (not a synchronisation)
+            threading.Event().wait(outage_s)  # the outage itself (not a synchronisation)
         finally:
             hosts.link(up=True)
 

@@ -6,6 +6,7 @@
 from __future__ import annotations
 
 import random
+import threading
 
 import msgspec
 import pytest
@@ -176,3 +177,75 @@ def test_an_agent_memo_goes_on_the_blackboard_at_the_next_tick() -> None:
     assert [(x.tick, x.values["seen"]) for x in memos] == [(t, float(t - 1)) for t in range(1, 6)]
     ticks = [codec.decode(keys.TICK, p) for k, p in bus.published if k == "tick"]
     assert "agent/a/memo" not in ticks[0].versions and ticks[3].versions["agent/a/memo"] == 3
+
+
+class LossyBus(FakeBus):
+    """An outage past zenoh's lease: the answers to tick ``lose_tick`` and journal ``lose_journal`` (and
+    the acknowledgements after it) are lost in flight; the master's resends after its stall deadline
+    get them through, as the agents and the recorder answer what comes again."""
+
+    def __init__(self, lose_tick: int, lose_journal: int) -> None:
+        super().__init__()
+        self.lose_tick, self.lose_journal = lose_tick, lose_journal
+        self.ticks_seen: dict[int, int] = {}
+        self.journals: dict[int, m.Journal] = {}  # what the recorder has, by seq
+        self.acking = True
+
+    def _publish(self, key: keys.Key, payload: bytes) -> None:
+        self.published.append((key.name, payload))
+        master = self.master
+        if master is None:
+            return
+        if key is keys.JOURNAL:
+            j = codec.decode(keys.JOURNAL, payload)
+            again = j.seq in self.journals
+            if j.seq == self.lose_journal and not again:
+                self.acking = False  # lost: the recorder holds every later one, unacknowledged
+                self.journals[j.seq] = j
+                return
+            self.journals[j.seq] = j
+            if again and j.seq == self.lose_journal:
+                self.acking = True
+            if self.acking:
+                ack = m.RecorderAck(tick=max(x.tick for x in self.journals.values()))
+                threading.Thread(target=master._on_ack, args=(keys.RECORDER_ACK, ack, "recorder")).start()
+        if key is keys.TICK:
+            tick = codec.decode(keys.TICK, payload)
+            n = self.ticks_seen[tick.tick] = self.ticks_seen.get(tick.tick, 0) + 1
+            if tick.tick == self.lose_tick and n == 1:
+                return  # the answers are lost in flight
+            for agent in tick.due:
+                c = m.Contribution(tick=tick.tick, agent=agent, deltas={"motion/leader": m.Motion(translation=PUSH[agent])})
+                master._on_contribution(keys.CONTRIBUTION(agent), c, agent, codec.encode(c))
+            if tick.tick == self.lose_tick + 1 and n == 1:  # a late copy of an answer already applied
+                c = m.Contribution(tick=self.lose_tick, agent="a", deltas={"motion/leader": m.Motion(translation=PUSH["a"])})
+                master._on_contribution(keys.CONTRIBUTION("a"), c, "a", codec.encode(c))
+
+
+def _protocol(bus: FakeBus) -> tuple[list[bytes], list[tuple[str, bytes]], list[bytes]]:
+    """The ticks, the journals' entries (each journal once) and the poses: what a recording holds."""
+    ticks = list(dict.fromkeys(p for k, p in bus.published if k == "tick"))
+    journals = {j.seq: j for j in (codec.decode(keys.JOURNAL, p) for k, p in bus.published if k == "tick/journal")}
+    entries = [(t, bytes(raw)) for seq in sorted(journals) for t, raw in journals[seq].entries]
+    return ticks, entries, [p for k, p in bus.published if k == "world/poses"]
+
+
+def test_a_stalled_tick_and_unacknowledged_journals_are_sent_again_and_the_run_is_unchanged() -> None:
+    """Past the stall deadline the master sends the open tick and the journals the recorder has
+    not acknowledged again (same bytes); answers that come twice, or after their tick closed, are
+    applied once; the run's ticks, ledgers and poses are those of a run without the loss."""
+    rates = {"a": 1, "b": 2, "c": 3}
+    clean = run_master("forward", ticks=20, rates=rates)
+    bus = LossyBus(lose_tick=7, lose_journal=1)
+    cfg = MasterConfig(max_ticks=20, agents=[(n, r, False) for n, r in rates.items()], stop_on_goal=False, delta_pos=0.01, recorder=True, deadline_s=0.05, window=4)
+    master = Master(bus, cfg, World(SCENE))  # type: ignore[arg-type]
+    bus.master = master
+    outcome = master.run()
+    assert not master.aborted and outcome.ticks == 20
+    assert bus.ticks_seen[7] >= 2  # tick 7 was sent again
+    sent = [codec.decode(keys.JOURNAL, p).seq for k, p in bus.published if k == "tick/journal"]
+    assert sent.count(1) >= 2  # and the lost journal
+    stalls = [codec.decode(keys.STALL, p) for k, p in bus.published if k == "diag/stall"]
+    assert {7} <= {s.tick for s in stalls}
+    assert _protocol(bus) == _protocol(clean)
+    assert master._inbox == {} and bus.rejected == []  # the late copy was dropped, not kept or rejected

@@ -398,7 +398,7 @@ def journalled(items: list[Item], every: int = 3) -> list[Item]:
     """``items`` with the sim's tick and ledger messages sent as its journal would: a few ticks per message."""
     out: list[Item] = []
     entries: list[tuple[str, msgspec.Raw]] = []
-    ticks = 0
+    ticks = seq = 0
     for name, payload, writer in items:
         if name not in (keys.TICK.name, keys.LEDGER.name):
             out.append((name, payload, writer))
@@ -406,10 +406,10 @@ def journalled(items: list[Item], every: int = 3) -> list[Item]:
         entries.append((name, msgspec.Raw(payload)))
         ticks += name == keys.TICK.name
         if ticks == every:
-            out.append(item(keys.JOURNAL, m.Journal(tick=0, entries=entries)))
-            entries, ticks = [], 0
+            out.append(item(keys.JOURNAL, m.Journal(tick=0, entries=entries, seq=seq)))
+            entries, ticks, seq = [], 0, seq + 1
     if entries:
-        out.insert(len(out) - 1, item(keys.JOURNAL, m.Journal(tick=0, entries=entries)))  # before the outcome, as the master sends it
+        out.insert(len(out) - 1, item(keys.JOURNAL, m.Journal(tick=0, entries=entries, seq=seq)))  # before the outcome, as the master sends it
     return out
 
 
@@ -419,6 +419,30 @@ def test_journal_records_the_same_as_the_messages_it_holds(tmp_path: Path) -> No
     record(a, arrival(0, batches()))
     record(b, journalled(arrival(0, batches())))
     assert sequence(b) == sequence(a)
+
+
+def test_journals_sent_again_or_after_a_gap_are_recorded_once_in_order(tmp_path: Path) -> None:
+    """After an outage the master sends the unacknowledged journals again: a copy of one handled
+    is skipped and acknowledged again, one that came after a lost one waits for it, and a lockstep
+    device's sample sent twice is recorded once. The file is the one without the outage."""
+    a, b = tmp_path / "a.mcap", tmp_path / "b.mcap"
+    sample = item(keys.DEVICE("spacemouse"), m.DeviceSample(tick=2, device="spacemouse", seq=3, device_time_ns=2 * DT_NS, received_ns=0, translation=(0.1, 0.0, 0.0), rotation=(0.0, 0.0, 0.0)), writer="spacemouse")
+    clean = journalled(arrival(0, batches()), every=1)
+    clean.insert(6, sample)
+    record(a, clean)
+    journals = [i for i, x in enumerate(clean) if x[0] == keys.JOURNAL.name]
+    assert len(journals) >= 4
+    outage = list(clean)
+    second, third = outage[journals[1]], outage[journals[2]]
+    outage[journals[1]] = third  # the second journal is lost in flight, the third arrives
+    outage.insert(journals[2] + 1, second)  # the master sends the unacknowledged ones again
+    outage.insert(journals[2] + 2, third)
+    outage.insert(7, sample)  # the device answered the tick sent again with the same bytes
+    summary, bus = record(b, outage)
+    assert sequence(b) == sequence(a)
+    assert summary["rejected"] == "0"
+    acks = [msg.tick for key, msg in bus.puts if key is keys.RECORDER_ACK]
+    assert acks == sorted(acks) and len(acks) >= 2  # the copy got an acknowledgement of what was written
 
 
 def test_journal_from_another_writer_is_rejected(tmp_path: Path) -> None:
