@@ -1,6 +1,9 @@
-"""A run split over two hosts (network namespaces joined by veth), secured, with its link cut mid-run.
+"""A run split over two hosts (network namespaces joined by veth), secured or not, with its link cut mid-run.
 
     host a: router, sim, recorder, operator ══ TLS ══ host b: router, repulsion, attraction, spacemouse
+
+Secured, every message between the hosts crosses the routers' link; unsecured, the processes of
+both hosts are peers of one mesh (``bus/hosts.py``), linked directly.
 """
 
 from __future__ import annotations
@@ -8,6 +11,7 @@ from __future__ import annotations
 import json
 import os
 import subprocess
+import sys
 import threading
 from pathlib import Path
 
@@ -104,6 +108,31 @@ def _direct_links(hosts: TwoHosts, router_port: int = 7447) -> list[str]:
     return out
 
 
+TOOL = """
+import json, os, sys, threading, zenoh
+conf = zenoh.Config()
+conf.insert_json5("mode", '"client"')
+conf.insert_json5("connect/endpoints", json.dumps([sys.argv[1]]))
+conf.insert_json5("scouting/multicast/enabled", "false")
+session = zenoh.open(conf)
+seen = {}
+def on_sample(sample):
+    key = str(sample.key_expr).split("/", 2)[2]
+    seen[key] = seen.get(key, 0) + 1
+sub = session.declare_subscriber("ardoise/**", on_sample)
+threading.Event().wait(float(sys.argv[2]))  # listen this long (the measurement window, not a synchronisation)
+print(json.dumps(seen), flush=True)
+os._exit(0)
+"""
+
+
+def _tool_on_b(hosts: TwoHosts, listen_s: float = 2.0) -> dict[str, int]:
+    """What a zenoh client of host b's router (a tool: panel, view) receives in ``listen_s``, by key."""
+    p = subprocess.run(hosts.b.argv(sys.executable, "-c", TOOL, f"tcp/{hosts.b.address}:7447", str(listen_s)), capture_output=True, text=True, timeout=60)
+    assert p.returncode == 0, p.stderr
+    return json.loads(p.stdout)
+
+
 LEASE_S = 10.0  # zenoh's default lease: a link silent this long is closed, and what was in flight is lost
 
 
@@ -137,6 +166,10 @@ def test_the_link_cut_mid_run_holds_the_barrier_and_loses_nothing(hosts: TwoHost
             assert not direct, direct  # every message between the hosts crosses the routers' link
         else:
             assert len(direct) >= 9, direct  # repulsion, attraction, spacemouse: each linked to sim, recorder, operator
+            if outage_s < LEASE_S:  # no router forwards the run's traffic, yet a tool on host b's router sees all of it
+                seen = _tool_on_b(hosts)
+                assert seen.get("tick", 0) > 0 and seen.get("agent/repulsion/contribution", 0) > 0, seen  # from host a, from host b
+                assert seen.get("agent/operator/contribution", 0) > 0, seen  # host a's agent
         hosts.link(up=False)
         try:
             threading.Event().wait(outage_s)  # the outage itself (not a synchronisation)
