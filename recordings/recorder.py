@@ -36,6 +36,7 @@ log = logging.getLogger(__name__)
 
 SIM = "sim"  # the one writer of the deterministic keys (contributions come through its ledger)
 ACK_EVERY = 8
+HOLD_MAX = 64  # journals held after a gap before the missing ones are given up (counted as dropped)
 POLL_S = 0.002  # lockstep: how often the writer drains the bus [s]
 
 
@@ -138,7 +139,7 @@ class Recorder:
             self._unpack(msg, writer)
             return
         if isinstance(msg, m.Journal):
-            self._on_journal(name, msg, writer)
+            self._on_journal(msg, writer)
             return
         if isinstance(msg, (m.DeviceSample, m.MocapFrame)):
             if self._last_sample.get(name) == payload:
@@ -164,15 +165,29 @@ class Recorder:
         if self._stop_tick is not None and self._outcome is not None:
             self.done.set()  # close() writes what is pending, in canonical order
 
-    def _on_journal(self, name: str, msg: m.Journal, writer: str) -> None:
+    def _on_journal(self, msg: m.Journal, writer: str) -> None:
         """Handle journals in ``seq`` order, each once. After an outage past zenoh's lease the
         master sends the unacknowledged ones again: one already handled is skipped (and
         acknowledged again: the acknowledgement may be what was lost); one after a gap waits
-        for the journals before it."""
+        for the journals before it, up to ``HOLD_MAX`` journals or the end of the run, past which
+        the missing ones are counted as dropped."""
         if msg.seq <= self._journalled:
             self._ack()
             return
         self._held[msg.seq] = msg
+        if len(self._held) > HOLD_MAX:
+            self._skip_gap()  # never sent again (realtime has no resends): record what came
+        self._release_held(writer)
+
+    def _skip_gap(self) -> None:
+        """Give up on the journals missing before the first one held: counted as dropped."""
+        if self._held:
+            first = min(self._held)
+            self.drops[keys.JOURNAL.name] += first - self._journalled - 1
+            self._journalled = first - 1
+
+    def _release_held(self, writer: str = SIM) -> None:
+        name = keys.JOURNAL.name
         while (nxt := self._held.pop(self._journalled + 1, None)) is not None:
             for topic, raw in nxt.entries:  # the master's tick and ledger messages, in the order it produced them
                 if topic in (keys.TICK.name, keys.LEDGER.name):
@@ -236,6 +251,9 @@ class Recorder:
             log.debug("ack not sent", exc_info=True)
 
     def _flush_all(self) -> None:
+        while self._held:  # the run ended with a journal still missing: record what came after it
+            self._skip_gap()
+            self._release_held()
         for t in sorted(self._pending):
             if t > self._written_up_to:
                 self._write_tick(t)

@@ -445,6 +445,21 @@ def test_journals_sent_again_or_after_a_gap_are_recorded_once_in_order(tmp_path:
     assert acks == sorted(acks) and len(acks) >= 2  # the copy got an acknowledgement of what was written
 
 
+def test_a_journal_never_sent_again_is_counted_dropped_and_the_rest_recorded(tmp_path: Path) -> None:
+    """Realtime has no resends: a lost journal is given up at the end of the run (or past
+    HOLD_MAX held after it); what came after it is recorded and the loss is counted."""
+    path = tmp_path / "gap.mcap"
+    items = journalled(arrival(0, batches()), every=1)
+    journals = [i for i, x in enumerate(items) if x[0] == keys.JOURNAL.name]
+    lost = codec.decode(keys.JOURNAL, items[journals[1]][1])
+    del items[journals[1]]
+    summary, _ = record(path, items)
+    assert json.loads(summary["drops"]) == {"tick/journal": 1}
+    ticks = [codec.decode(keys.TICK, r.payload).tick for r in read(path).records if r.topic == "tick"]
+    missing = {codec.decode(keys.TICK, bytes(raw)).tick for t, raw in lost.entries if t == "tick"}
+    assert ticks == [t for t in range(STOP + 1) if t not in missing] and missing
+
+
 def test_journal_from_another_writer_is_rejected(tmp_path: Path) -> None:
     """A journal written by anyone but the sim does not put its ticks in the recording: each is rejected."""
     path = tmp_path / "j.mcap"
