@@ -182,7 +182,7 @@ def test_the_link_cut_mid_run_holds_the_barrier_and_loses_nothing(hosts: TwoHost
     assert seen == list(range(len(seen))) and len(seen) >= ticks
     stalls = [json.loads(x.payload) for x in r.topic("diag/stall")]
     assert stalls, "the master did not wait at the barrier during the outage"
-    assert {"repulsion", "attraction"} & set(stalls[0]["waiting_for"])
+    assert set(stalls[0]["waiting_for"]) & {"repulsion", "attraction", "device:spacemouse"}  # host b's (meshed, each its own link)
     repulsion = [json.loads(x.payload)["tick"] for x in r.topic("agent/repulsion/contribution")]
     assert repulsion == list(range(len(repulsion))) and len(repulsion) >= ticks  # rate 1: one per tick, none lost
     p = cli("replay", str(rec), "--verify", "--out", str(tmp_path / "replay"))
