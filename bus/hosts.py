@@ -128,10 +128,8 @@ def plan(launch: launchfile.Launch, host: str, run_dir: Path, view: bool = False
         for name in local:
             child_files[name] = str(security.write_config(run_dir / "bus" / f"{name}.json5", security.client_config(name, sec, secrets)))
     router = BusConfig(mode="router", listen=listen, connect=connect, config_file=router_file)
-    if peers and spec.hosts:
+    if peers:  # (one implicit host: its loopback address, its router's loopback endpoint)
         children = {name: _mesh_peer(host, hosts, places["sim"], local_endpoint) for name in local}
-    elif peers:
-        children = {name: BusConfig(mode="peer", listen=["tcp/127.0.0.1:0"], connect=[local_endpoint], config_file=child_files[name]) for name in local}
     else:
         children = {name: BusConfig(mode="client", listen=[], connect=[f"unixsock-stream/{sock}"], config_file=child_files[name]) for name in local}
     return HostPlan(host, router, local, local_endpoint, children, places["sim"] == host)

@@ -126,4 +126,9 @@ def test_a_host_plan_connects_the_routers_and_the_local_processes(tmp_path: Path
     assert "tls/10.0.0.2:7500" in plan.router.listen and plan.router.connect == ["tls/10.0.0.1:7447"]
     with pytest.raises(SpecError, match="no host 'c'"):
         hosts.plan(launch, "c", tmp_path / "run")
+    # security given, all off, no hosts: one implicit loopback host, its peers meshed through its router
+    one = load(tmp_path, f"run: one\nscene: {TRAP / 'scene.yaml'}\nsecurity: {{tls: false, auth: false, acl: false}}\n" + AGENTS.replace(", host: b", ""))
+    plan = hosts.plan(one, hosts.LOCAL, tmp_path / "run3")
+    assert {c.listen[0] for c in plan.child_configs.values()} == {"tcp/127.0.0.1:0"}
+    assert {tuple(c.connect) for c in plan.child_configs.values()} == {(plan.local_endpoint,)} and plan.primary
 
