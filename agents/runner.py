@@ -154,32 +154,31 @@ class AgentRunner:
     def _refresh(self) -> None:
         """Query the latest state (a zenoh query cannot block a callback) and step what it completes."""
         try:
-            wanted = {k.name: k for k in self._reads}
-            latest = self.bus.query_latest(names=list(wanted))
+            latest = self.bus.query_latest(names=[k.name for k in self._reads])
             with self._lock:
-                for name, (payload, writer) in latest.items():
-                    try:
-                        self._remember(wanted[name], codec.decode(wanted[name], payload, writer))
-                    except DecodeError as exc:
-                        self.bus.reject(exc)
+                self._remember_latest(latest)
                 self._drain()
         finally:
             self._refreshing = False
 
+    def _remember_latest(self, latest: Mapping[str, tuple[bytes, str]]) -> None:
+        """Keep the queried values of the keys this agent reads (lock held); a bad one is rejected."""
+        wanted = {k.name: k for k in self._reads}
+        for name, (payload, writer) in latest.items():
+            key = wanted.get(name)
+            if key is None:
+                continue
+            try:
+                self._remember(key, codec.decode(key, payload, writer))
+            except DecodeError as exc:
+                self.bus.reject(exc)
+
     # -- life cycle --------------------------------------------------------------------------
     def _late_join(self) -> None:
-        wanted = {k.name: k for k in self._reads}
-        latest = self.bus.query_latest(names=[*wanted, keys.TICK.name])
+        latest = self.bus.query_latest(names=[*(k.name for k in self._reads), keys.TICK.name])
         tick_payload = latest.pop(keys.TICK.name, None)
         with self._lock:
-            for name, (payload, writer) in latest.items():
-                key = wanted.get(name)
-                if key is None:
-                    continue
-                try:
-                    self._remember(key, codec.decode(key, payload, writer))
-                except DecodeError as exc:
-                    self.bus.reject(exc)
+            self._remember_latest(latest)
         if tick_payload is not None:
             try:
                 tick = codec.decode(keys.TICK, tick_payload[0], tick_payload[1])
