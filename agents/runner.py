@@ -23,7 +23,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from ardoise.agents.base import Agent, Contribution, Snapshot
-from ardoise.bus import codec, keys
+from ardoise.bus import codec, keys, windows
 from ardoise.bus import messages as m
 from ardoise.bus.blackboard import Bus
 from ardoise.bus.keys import Key
@@ -108,26 +108,35 @@ class AgentRunner:
             hist.pop(order.popleft(), None)
 
     def _on_state(self, key: Key, msg: Any, writer: str) -> None:
+        if writer != key.writer:  # only the sim writes the blackboard: a forgery would poison a snapshot
+            self.bus.reject(DecodeError(key.name, f"a value written by {key.writer}", f"one written by {writer}", writer))
+            return
         with self._lock:
             self._remember(key, msg)
             self._drain()
 
-    def _on_tick(self, key: Key, tick: m.Tick, writer: str) -> None:
+    def _on_tick(self, key: Key, tick: m.Tick, writer: str, joining: bool = False) -> None:
         with self._lock:
-            if tick.tick < self._last_tick:
-                return
-            if tick.tick == self._last_tick:  # the master's resend of a stalled tick, or the late-join query's copy
-                self._resend(tick.tick)
-                return
-            self._last_tick = tick.tick
-            if not self._announced:
-                self._announce(tick.tick)
-            if tick.stop:
-                self._done.set()
-                return
-            if self.name in tick.due:
-                self._pending.append(tick)
-                self._drain()
+            refused = windows.tick_refusal(tick.tick, self._last_tick, writer)
+            if refused is None:
+                self._take_tick(tick)
+        if refused is not None and not joining:  # the late-join query may return a tick older than one received
+            self.bus.reject(DecodeError(key.name, *refused, writer))
+
+    def _take_tick(self, tick: m.Tick) -> None:
+        """A tick from the sim, inside the window (lock held)."""
+        if tick.tick == self._last_tick:  # the master's resend of a stalled tick, or the late-join query's copy
+            self._resend(tick.tick)
+            return
+        self._last_tick = tick.tick
+        if not self._announced:
+            self._announce(tick.tick)
+        if tick.stop:
+            self._done.set()
+            return
+        if self.name in tick.due:
+            self._pending.append(tick)
+            self._drain()
 
     # -- stepping ------------------------------------------------------------------------
     def _snapshot(self, tick: m.Tick) -> Snapshot | None:
@@ -185,12 +194,12 @@ class AgentRunner:
             except DecodeError as exc:
                 self.bus.reject(exc)
             else:
-                self._on_tick(keys.TICK, tick, tick_payload[1])
+                self._on_tick(keys.TICK, tick, tick_payload[1], joining=True)
 
     def start(self) -> None:
         for key in self._reads:
-            self.bus.subscribe(key, self._on_state, writer=False)
-        self.bus.subscribe(keys.TICK, self._on_tick, writer=False)
+            self.bus.subscribe(key, self._on_state)
+        self.bus.subscribe(keys.TICK, self._on_tick)
         self._late_join()
         self.bus.declare_alive()
 

@@ -20,7 +20,7 @@ from ardoise.bus import keys
 from ardoise.bus import launch as launchfile
 
 EVERYTHING = ("**",)
-OPERATOR = "operator"  # the user of `ardoise panel` / `ardoise control` (and `ardoise view`)
+OPERATOR = "operator-tools"  # reserved (bus/limits.py), never an agent's name: the user of `ardoise panel` / `ardoise control` (and `ardoise view`)
 
 
 @dataclass(frozen=True)

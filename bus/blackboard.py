@@ -24,6 +24,7 @@ import zenoh
 from ardoise.bus import codec, keys
 from ardoise.bus import messages as m
 from ardoise.bus.keys import Key, KeyFamily
+from ardoise.bus.seal import Seal
 from ardoise.bus.session import BusConfig, open_session
 from ardoise.errors import DecodeError
 
@@ -32,24 +33,15 @@ log = logging.getLogger(__name__)
 Handler = Callable[[Key, Any, str], None]
 
 
-def _writer_of(sample: zenoh.Sample) -> str:
-    att = sample.attachment
-    if att is None:
-        return "unknown writer (no attachment)"
-    try:
-        return att.to_bytes().decode("utf-8")
-    except UnicodeDecodeError:
-        return "unknown writer (bad attachment)"
-
-
 class Bus:
     """An open zenoh session bound to one run and one process name."""
 
-    def __init__(self, config: BusConfig, run: str, process: str) -> None:
+    def __init__(self, config: BusConfig, run: str, process: str, seal: Seal | None = None) -> None:
         self.run = run
         self.process = process
+        self.seal = seal if seal is not None else Seal.from_env()  # the run key, from the launcher
         self.session = open_session(config)
-        self._attachment = process.encode()
+        self._name = process.encode()
         self._publishers: dict[str, zenoh.Publisher] = {}
         self._subscribers: list[Any] = []
         self._tokens: list[Any] = []
@@ -97,11 +89,17 @@ class Bus:
     def put(self, key: Key, msg: m.Message, express: bool = False) -> bytes:
         """Publish ``msg`` on ``key``; returns the encoded bytes."""
         payload = self.encode(key, msg)
-        self.publisher(key, express).put(payload, attachment=self._attachment)
+        self.publisher(key, express).put(payload, attachment=self.seal.attach(key.name.encode(), self._name, payload))
         return payload
 
     def put_raw(self, key: Key, payload: bytes, express: bool = False) -> None:
-        self.publisher(key, express).put(payload, attachment=self._attachment)
+        self.publisher(key, express).put(payload, attachment=self.seal.attach(key.name.encode(), self._name, payload))
+
+    def writer_of(self, name: str, sample: zenoh.Sample, payload: bytes) -> str:
+        """Who wrote ``sample`` (on the key named ``name``, relative to the run): the writer's
+        name, or the claim marked unauthenticated when its seal does not check (bus/seal.py)."""
+        att = sample.attachment
+        return self.seal.writer(name.encode(), att.to_bytes() if att is not None else None, payload)
 
     # -- reading ------------------------------------------------------------------------
     def subscribe(self, what: Key | KeyFamily, handler: Handler, with_payload: bool = False, writer: bool = True) -> None:
@@ -124,7 +122,7 @@ class Bus:
             key = what if single else what(what.owner(str(sample.key_expr)[n:]) or "_")
             payload = sample.payload.to_bytes()
             msg = fast(payload)
-            who = _writer_of(sample) if writer or msg is None else ""
+            who = self.writer_of(key.name, sample, payload) if writer or msg is None else ""
             if msg is None:  # not our encoder's bytes: the full check, for the precise reason
                 try:
                     msg = codec.decode(key, payload, who)
@@ -144,7 +142,8 @@ class Bus:
 
         def on_sample(sample: zenoh.Sample) -> None:
             if sample.kind == zenoh.SampleKind.PUT:
-                handler(str(sample.key_expr)[len(head) :], sample.payload.to_bytes(), _writer_of(sample))
+                name, payload = str(sample.key_expr)[len(head) :], sample.payload.to_bytes()
+                handler(name, payload, self.writer_of(name, sample, payload))
 
         for expr in exprs:
             self._subscribers.append(self.session.declare_subscriber(expr, on_sample))
@@ -169,7 +168,8 @@ class Bus:
                     if s is None:
                         break
                     if s.kind == put:
-                        out.append((str(s.key_expr)[n:], s.payload.to_bytes(), _writer_of(s)))
+                        name, payload = str(s.key_expr)[n:], s.payload.to_bytes()
+                        out.append((name, payload, self.writer_of(name, s, payload)))
             return out
 
         return drain
@@ -198,7 +198,8 @@ class Bus:
             for reply in replies:
                 s = reply.ok
                 if s is not None:
-                    out.append((str(s.key_expr)[len(head) :], s.payload.to_bytes(), _writer_of(s)))
+                    name, payload = str(s.key_expr)[len(head) :], s.payload.to_bytes()
+                    out.append((name, payload, self.writer_of(name, s, payload)))
         return out
 
     def query_latest(self, timeout_s: float = 2.0, names: Iterable[str] | None = None) -> dict[str, tuple[bytes, str]]:
@@ -296,4 +297,4 @@ class Store:
         for name, payload in items:
             kexpr = zenoh.KeyExpr(self._head + name)
             if selector.intersects(kexpr):
-                query.reply(kexpr, payload, attachment=self._bus.process.encode())
+                query.reply(kexpr, payload, attachment=self._bus.seal.attach(name.encode(), self._bus.process.encode(), payload))

@@ -22,6 +22,13 @@ M = TypeVar("M")
 
 PREFIX = "ardoise"
 
+# Who may write a key (``Key.writer``): a process name, OWNER for a family's owner, ANYONE.
+SIM = "sim"
+RECORDER = "recorder"
+LAUNCHER = "launcher"
+OWNER = "{owner}"
+ANYONE = ""
+
 
 @dataclass(frozen=True)
 class Key(Generic[M]):
@@ -29,6 +36,13 @@ class Key(Generic[M]):
     type: type[M]
     blackboard: bool = False
     deterministic: bool = True
+    writer: str = SIM  # the one process that may write it (ANYONE: any writer, e.g. control requests)
+
+    def may_write(self, writer: str) -> bool:
+        """True when ``writer`` (as authenticated by the bus) may write this key."""
+        if self.writer == LAUNCHER:
+            return is_launcher(writer)
+        return self.writer == ANYONE or writer == self.writer
 
     def expr(self, run: str) -> str:
         """The zenoh key expression of this key in run ``run``."""
@@ -43,6 +57,11 @@ class Key(Generic[M]):
         return self.name
 
 
+def is_launcher(writer: str) -> bool:
+    """The one-machine launcher, or a host's (``launcher-<host>``, bus/host_launch.py)."""
+    return writer == LAUNCHER or (writer.startswith(LAUNCHER + "-") and " " not in writer and "/" not in writer)
+
+
 _FAMILY_CACHE: dict[tuple[str, str], Key] = {}
 _LOOKUP_CACHE: dict[str, Key] = {}
 
@@ -55,13 +74,15 @@ class KeyFamily(Generic[M]):
     type: type[M]
     blackboard: bool = False
     deterministic: bool = True
+    writer: str = OWNER  # OWNER: the process the key is named after
 
     def __call__(self, owner: str) -> Key[M]:
         key = _FAMILY_CACHE.get((self.pattern, owner))
         if key is None:
             if not owner or "/" in owner or "*" in owner or "$" in owner or "@" in owner:
                 raise ValueError(f"owner must be a single key segment, got {owner!r}")
-            key = Key(self.pattern.format(owner), self.type, self.blackboard, self.deterministic)
+            writer = owner if self.writer == OWNER else self.writer
+            key = Key(self.pattern.format(owner), self.type, self.blackboard, self.deterministic, writer)
             _FAMILY_CACHE[(self.pattern, owner)] = key
         return key
 
@@ -83,17 +104,17 @@ POSES = Key("world/poses", m.Poses, blackboard=True)
 COLLISION = Key("world/collision", m.Collision, blackboard=True)
 JOINTS = Key("world/joints", m.Joints, blackboard=True)
 CONTROL = Key("control/state", m.ControlState, blackboard=True)
-INPUT = KeyFamily("input/{}", m.Input, blackboard=True)
-MOCAP_INPUT = KeyFamily("input/{}/frame", m.MocapInput, blackboard=True)
-AGENT_MEMO = KeyFamily("agent/{}/memo", m.AgentMemo, blackboard=True)  # written by the sim from the agent's memo
+INPUT = KeyFamily("input/{}", m.Input, blackboard=True, writer=SIM)  # latched by the sim from device/<name>/sample
+MOCAP_INPUT = KeyFamily("input/{}/frame", m.MocapInput, blackboard=True, writer=SIM)
+AGENT_MEMO = KeyFamily("agent/{}/memo", m.AgentMemo, blackboard=True, writer=SIM)  # written by the sim from the agent's memo
 PHYSICS = Key("world/physics", pm.PhysicsState, blackboard=True)  # the physical manikin (physics mode)
 FEASIBILITY = Key("world/feasibility", pm.Feasibility, blackboard=True)  # control points that cannot follow (physics mode)
-PLANT = KeyFamily("plant/{}", m.FmuOutputs, blackboard=True)  # the outputs of FMU <name>, stepped by the sim
+PLANT = KeyFamily("plant/{}", m.FmuOutputs, blackboard=True, writer=SIM)  # the outputs of FMU <name>, stepped by the sim
 
 # --- what agents write: motions of bodies, inside their contributions ---
-LEADER_MOTION = Key("motion/leader", m.Motion)
-MOTION = KeyFamily("motion/{}", m.Motion)
-JOINT_MOTION = KeyFamily("joints/{}", m.JointMotion)
+LEADER_MOTION = Key("motion/leader", m.Motion, writer=ANYONE)  # never on the bus on its own
+MOTION = KeyFamily("motion/{}", m.Motion, writer=ANYONE)
+JOINT_MOTION = KeyFamily("joints/{}", m.JointMotion, writer=ANYONE)
 
 # --- the tick protocol ---
 TICK = Key("tick", m.Tick)
@@ -103,22 +124,23 @@ LEDGER = Key("tick/ledger", m.Ledger, deterministic=False)  # unpacked by the re
 JOURNAL = Key("tick/journal", m.Journal, deterministic=False)  # the master's TICK and LEDGER messages, batched, for the recorder
 
 # --- external inputs and bookkeeping (recorded, not re-produced by replay) ---
-CONTROL_REQUEST = Key("control/request", m.ControlRequest, deterministic=False)
+CONTROL_REQUEST = Key("control/request", m.ControlRequest, deterministic=False, writer=ANYONE)  # operators' tools: checked by the sim
 DEVICE = KeyFamily("device/{}/sample", m.DeviceSample, deterministic=False)
 MOCAP = KeyFamily("device/{}/frame", m.MocapFrame, deterministic=False)
 AGENT_INFO = KeyFamily("agent/{}/info", m.AgentInfo, deterministic=False)
-RECORDER_ACK = Key("recorder/ack", m.RecorderAck, deterministic=False)
+RECORDER_ACK = Key("recorder/ack", m.RecorderAck, deterministic=False, writer=RECORDER)
+RUN_STOP = Key("run/stop", m.RunStop, deterministic=False, writer=LAUNCHER)  # a process is lost: end the run (bus/launcher.py)
 
 # --- diagnostics (wall-clock observations) ---
 REJECTED = KeyFamily("diag/rejected/{}", m.Rejection, deterministic=False)
 STALL = Key("diag/stall", m.Stall, deterministic=False)
 LATE = Key("diag/late", m.Late, deterministic=False)
-DROPS = Key("diag/drops", m.Drops, deterministic=False)
-LATENCY = KeyFamily("diag/latency/{}", m.Latency, deterministic=False)
+DROPS = Key("diag/drops", m.Drops, deterministic=False, writer=RECORDER)  # written into the file by the recorder
+LATENCY = KeyFamily("diag/latency/{}", m.Latency, deterministic=False, writer=SIM)
 LOG = KeyFamily("diag/log/{}", m.LogLine, deterministic=False)
-FMU_ERROR = KeyFamily("diag/fmu/{}", m.FmuError, deterministic=False)  # the failure that ended the run
+FMU_ERROR = KeyFamily("diag/fmu/{}", m.FmuError, deterministic=False, writer=SIM)  # the failure that ended the run
 
-KEYS: tuple[Key, ...] = (LEADER_MOTION, SCENE, POSES, COLLISION, JOINTS, CONTROL, TICK, OUTCOME, LEDGER, JOURNAL, CONTROL_REQUEST, RECORDER_ACK, STALL, LATE, DROPS, PHYSICS, FEASIBILITY)
+KEYS: tuple[Key, ...] = (LEADER_MOTION, SCENE, POSES, COLLISION, JOINTS, CONTROL, TICK, OUTCOME, LEDGER, JOURNAL, CONTROL_REQUEST, RECORDER_ACK, RUN_STOP, STALL, LATE, DROPS, PHYSICS, FEASIBILITY)
 FAMILIES: tuple[KeyFamily, ...] = (MOTION, JOINT_MOTION, INPUT, MOCAP_INPUT, AGENT_MEMO, PLANT, CONTRIBUTION, DEVICE, MOCAP, AGENT_INFO, REJECTED, LATENCY, LOG, FMU_ERROR)
 
 
@@ -154,11 +176,12 @@ def relative(expr: str, run: str) -> str:
 
 
 def recorded_exprs(run: str) -> list[str]:
-    """What the recorder subscribes to: everything but agents' contributions, which it
-    gets, exactly as applied, from the master's ledger, and but the tick and the ledger
-    themselves, which it gets from the master's journal (a few ticks per message)."""
-    exprs = [k.expr(run) for k in KEYS if k not in (LEADER_MOTION, RECORDER_ACK, TICK, LEDGER)]
-    exprs += [f.wildcard(run) for f in FAMILIES if f not in (CONTRIBUTION, MOTION, JOINT_MOTION)]
+    """What the recorder subscribes to: the master's journal and everything that is not
+    deterministic. The deterministic keys (the sim's state, the tick, the outcome, and agents'
+    contributions as applied, in the ledger) come only in the journal, in the master's order,
+    so a foreign copy of one of them is never recorded as data."""
+    exprs = [k.expr(run) for k in KEYS if not k.deterministic and k not in (RECORDER_ACK, LEDGER)]
+    exprs += [f.wildcard(run) for f in FAMILIES if not f.deterministic]
     return exprs
 
 

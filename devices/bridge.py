@@ -25,10 +25,10 @@ from typing import Protocol
 
 import msgspec
 
-from ardoise.bus import keys
+from ardoise.bus import keys, windows
 from ardoise.bus import messages as m
 from ardoise.bus.blackboard import Bus
-from ardoise.errors import ArdoiseError
+from ardoise.errors import ArdoiseError, DecodeError
 
 log = logging.getLogger(__name__)
 
@@ -103,13 +103,16 @@ class DeviceBridge:
     # -- tick-driven players ---------------------------------------------------------------
     def _on_tick(self, key: keys.Key, tick: m.Tick, writer: str) -> None:
         with self._lock:
-            if tick.tick < self._last_tick:
-                return
-            if tick.tick == self._last_tick:  # a stalled lockstep tick sent again: its sample may have been lost
+            refused = windows.tick_refusal(tick.tick, self._last_tick, writer)
+            if refused is None and tick.tick == self._last_tick:  # a stalled lockstep tick sent again: its sample may have been lost
                 if self.lockstep and self._last is not None and self._last[1] == tick.tick:
                     self.bus.put_raw(self._last[0], self._last[2], express=True)  # the same bytes: the master and recorder keep one
                 return
-            self._last_tick = tick.tick
+            if refused is None:
+                self._last_tick = tick.tick
+        if refused is not None:
+            self.bus.reject(DecodeError(key.name, *refused, writer))
+            return
         self._ticking.set()
         if tick.stop:
             self.done.set()

@@ -26,7 +26,7 @@ from collections import defaultdict, deque
 
 import msgspec
 
-from ardoise.bus import codec, keys
+from ardoise.bus import codec, keys, windows
 from ardoise.bus import messages as m
 from ardoise.bus.blackboard import Bus
 from ardoise.errors import DecodeError
@@ -61,6 +61,8 @@ class Recorder:
         self._newest = -1
         self._journalled = -1  # the seq of the last journal handled (the master sends them in order)
         self._last_sample: dict[str, bytes] = {}  # device key -> the last sample's bytes
+        self._sample_seq: dict[str, int] = {}  # device key -> the last sample's seq
+        self._last_det: dict[str, int] = {}  # deterministic key -> the last tick recorded on it
         self._held: dict[int, m.Journal] = {}  # journals that came after a gap, by seq
         self._stop_tick: int | None = None
         self._outcome: m.Outcome | None = None
@@ -131,10 +133,18 @@ class Recorder:
         except DecodeError as exc:
             self._record_rejection(name, writer, exc.expected, exc.got)
             return
-        if key.deterministic and writer != SIM:
-            # the shared state has one writer; anything else would make the run unreplayable
-            self._record_rejection(name, writer, f"a message written by {SIM} (the only writer of {name})", f"one written by {writer}")
+        if not key.may_write(writer):
+            # each key has one writer (bus/keys.py); a forgery recorded as data would make the run unreplayable
+            self._record_rejection(name, writer, f"a message written by {key.writer} (the only writer of {name})", f"one written by {writer}")
             return
+        if key.deterministic and not isinstance(msg, m.Ledger):
+            # the sim writes each deterministic key at most once a tick, in tick order: anything
+            # else is a copy re-published by someone else, kept out of the deterministic channels
+            last = self._last_det.get(name, -1)
+            if msg.tick <= last:
+                self._record_rejection(name, writer, f"tick > {last} (the sim writes {name} once a tick, in order)", f"tick {msg.tick}: a copy")
+                return
+            self._last_det[name] = msg.tick
         if isinstance(msg, m.Ledger):
             self._unpack(msg, writer)
             return
@@ -144,7 +154,12 @@ class Recorder:
         if isinstance(msg, (m.DeviceSample, m.MocapFrame)):
             if self._last_sample.get(name) == payload:
                 return  # a lockstep device's answer to a tick sent again: recorded once
+            last_seq = self._sample_seq.get(name)
+            if last_seq is not None and msg.seq <= last_seq:
+                self._record_rejection(name, writer, f"seq > {last_seq} (each sample once, in order)", f"seq {msg.seq}: a copy")
+                return
             self._last_sample[name] = payload
+            self._sample_seq[name] = msg.seq
         tick = msg.tick if msg.tick >= 0 else max(self._newest, 0)
         if isinstance(msg, m.Rejection):
             self.rejected += 1
@@ -174,6 +189,9 @@ class Recorder:
         if msg.seq <= self._journalled:
             self._ack()
             return
+        if msg.seq > self._journalled + windows.JOURNAL_AHEAD:
+            self._record_rejection(keys.JOURNAL.name, writer, f"a journal seq in {self._journalled + 1}..{self._journalled + windows.JOURNAL_AHEAD}", f"seq {msg.seq}")
+            return
         self._held[msg.seq] = msg
         if len(self._held) > HOLD_MAX:
             self._skip_gap()  # never sent again (realtime has no resends): record what came
@@ -189,11 +207,11 @@ class Recorder:
     def _release_held(self, writer: str = SIM) -> None:
         name = keys.JOURNAL.name
         while (nxt := self._held.pop(self._journalled + 1, None)) is not None:
-            for topic, raw in nxt.entries:  # the master's tick and ledger messages, in the order it produced them
-                if topic in (keys.TICK.name, keys.LEDGER.name):
+            for topic, raw in nxt.entries:  # the master's deterministic stream, in the order it produced it
+                if _journalled(topic):
                     self._handle(topic, bytes(raw), writer)
                 else:
-                    self._record_rejection(name, writer, f"entries on {keys.TICK.name} or {keys.LEDGER.name}", f"an entry on {topic!r}")
+                    self._record_rejection(name, writer, "entries on the sim's deterministic keys or the ledger", f"an entry on {topic!r}")
             self._journalled = nxt.seq
 
     def _unpack(self, ledger: m.Ledger, writer: str) -> None:
@@ -289,6 +307,17 @@ class Recorder:
             self.sink.write(keys.DROPS, drops.tick * self.dt_ns, codec.encode(drops))
         self.sink.close(summary)
         return summary
+
+
+def _journalled(topic: str) -> bool:
+    """Whether the master's journal may carry ``topic``: the ledger and the sim's deterministic keys."""
+    if topic == keys.LEDGER.name:
+        return True
+    try:
+        key = keys.lookup(topic)
+    except KeyError:
+        return False
+    return key.deterministic and key.writer == keys.SIM
 
 
 def _topic(item: tuple[str, bytes]) -> str:

@@ -17,10 +17,13 @@ One loop per tick t:
 6. combine the contributions in fixed order, normalised by Δ_pos / Δ_or, and
    step the world.
 
-The recorder gets the ticks and the ledgers from the master's journal
-(``tick/journal``): one bus message per ``journal_every`` ticks in lockstep and
-replay (and whenever the master waits for the recorder or a barrier stalls), one
-per tick in realtime.
+The recorder gets everything deterministic from the master's journal
+(``tick/journal``): the ticks, the ledgers, every blackboard value published and the
+outcome, in the order produced, one bus message per ``journal_every`` ticks in
+lockstep and replay (and whenever the master waits for the recorder or a barrier
+stalls), one per tick in realtime. The run ends once the recorder has acknowledged
+the stop tick (or is gone). What comes in is checked first: its writer (sealed with
+the run's key, ``bus/seal.py``) and its tick or sequence window (``bus/windows.py``).
 """
 
 from __future__ import annotations
@@ -36,6 +39,7 @@ import msgspec
 
 from ardoise.bus import codec, keys
 from ardoise.bus import messages as m
+from ardoise.bus import windows
 from ardoise.bus.blackboard import Bus, Store
 from ardoise.bus.tick import Barrier, ReplaySchedule, apply_request, combine, due_agents
 from ardoise.errors import ArdoiseError, DecodeError
@@ -130,6 +134,9 @@ class Master:
         self._reached = False
         self.aborted = ""
         self._event_driven = False  # lockstep and replay: callbacks advance the ticks
+        self._inbox_max = max(64, windows.INBOX_PER_AGENT * len(self.order))
+        self._failed = False  # the sim's own code raised: the world is not stepped again
+        self._acked = threading.Event()  # a recorder acknowledgement arrived
 
     # -- callbacks (zenoh threads) ---------------------------------------------------------------
     def _reject(self, key: str, writer: str, expected: str, got: str) -> None:
@@ -143,13 +150,24 @@ class Master:
         if writer != owner or msg.agent != owner:
             self._reject(key.name, writer, f"a contribution written by {owner}", f"agent={msg.agent!r} written by {writer!r}")
             return
+        now = self._tick
+        if not now - windows.LATE_TICKS <= msg.tick <= now + 1:
+            self._reject(key.name, writer, f"a contribution for a tick in {now - windows.LATE_TICKS}..{now + 1} (the open tick is {now})", f"one for tick {msg.tick}")
+            return
         with self._lock:
             slot = (msg.tick, owner)
             if slot in self._inbox:
                 return  # a duplicate
             if self.schedule is None and self._event_driven and msg.tick <= self._closed:
                 return  # lockstep: a copy of an answer already applied (sent again after a stalled tick)
-            self._inbox[slot] = (msg, payload)
+            if len(self._inbox) >= self._inbox_max:
+                full = True
+            else:
+                full = False
+                self._inbox[slot] = (msg, payload)
+        if full:
+            self._reject(key.name, writer, f"room in the sim's inbox (at most {self._inbox_max} contributions held)", f"one for tick {msg.tick} with the inbox full")
+            return
         if self.barrier.arrive((owner, msg.tick)):
             self._on_progress()
 
@@ -162,24 +180,46 @@ class Master:
         if writer != device or msg.device != device:
             self._reject(key.name, writer, f"a sample of device {device} written by it", f"device={msg.device!r} written by {writer!r}")
             return
+        now = self._tick
+        if not now - windows.LATE_TICKS <= msg.tick <= now + 1:
+            self._reject(key.name, writer, f"a sample stamped with a tick in {now - windows.LATE_TICKS}..{now + 1} (the open tick is {now})", f"tick {msg.tick}")
+            return
         with self._lock:
             last = self._samples.get(device)
             if last is not None and msg == last:
                 return  # the same sample again: its device's answer to a tick sent again
-            if last is not None and msg.seq <= last.seq:
-                self._reject(key.name, writer, f"seq > {last.seq} (strictly increasing)", f"seq {msg.seq}")
-                return
-            self._samples[device] = msg
-            self._since_latch[device] = self._since_latch.get(device, 0) + 1
+            bad_seq = last is not None and not last.seq < msg.seq <= last.seq + windows.SEQ_JUMP
+            if not bad_seq:
+                self._samples[device] = msg
+                self._since_latch[device] = self._since_latch.get(device, 0) + 1
+        if bad_seq:
+            assert last is not None
+            self._reject(key.name, writer, f"seq in {last.seq + 1}..{last.seq + windows.SEQ_JUMP} (strictly increasing, bounded jumps)", f"seq {msg.seq}")
+            return
         if self.barrier.arrive((f"device:{device}", msg.tick)):
             self._on_progress()
 
     def _on_ack(self, key: keys.Key, msg: m.RecorderAck, writer: str) -> None:
+        if writer != keys.RECORDER:
+            self._reject(key.name, writer, f"an acknowledgement written by {keys.RECORDER}", f"one written by {writer}")
+            return
+        if msg.tick > self._tick:
+            self._reject(key.name, writer, f"an acknowledgement of a tick ≤ {self._tick} (the last tick opened)", f"tick {msg.tick}")
+            return
         self._ack = max(self._ack, msg.tick)
+        self._acked.set()
         with self._lock:
             self._unacked = [j for j in self._unacked if j[0] > self._ack]
         if self._event_driven and self._open is None:
             self._advance()  # the master was waiting for the recorder
+
+    def _on_run_stop(self, key: keys.Key, msg: m.RunStop, writer: str) -> None:
+        """A launcher says a process it started is lost for good: the run ends at the next tick boundary."""
+        if not key.may_write(writer):
+            self._reject(key.name, writer, "a stop written by the run's launcher", f"one written by {writer}")
+            return
+        log.error("%s", msg.reason)
+        self.stop(msg.reason)
 
     def _on_alive(self, name: str, up: bool) -> None:
         with self._lock:
@@ -200,6 +240,7 @@ class Master:
         self._last_payload[key.name] = _strip_tick(payload)
         self.store.remember(key, payload)  # stored first: whoever has seen it can query it
         self.bus.put_raw(key, payload, express=True)
+        self._journal_add(key, payload)  # the recorder's copy: in the master's order, never a foreign one
         self.versions[key.name] = self._tick
         self._versions_cache = None
 
@@ -211,13 +252,15 @@ class Master:
         self.bus.subscribe(keys.DEVICE, self._on_device)
         self.bus.subscribe(keys.MOCAP, self._on_device)
         self.bus.subscribe(keys.RECORDER_ACK, self._on_ack)
+        self.bus.subscribe(keys.RUN_STOP, self._on_run_stop)
         self.bus.watch_alive(self._on_alive)
         self.bus.declare_alive()
         return sorted(self.bus.wait_alive(wait_for, deadline_s, cancel=self._stop))
 
     def stop(self, reason: str) -> None:
-        """End the run at the next tick boundary (lockstep: at once, at the open tick)."""
-        self.aborted = reason
+        """End the run at the next tick boundary (lockstep: at once, at the open tick); the first
+        reason given is the run's."""
+        self.aborted = self.aborted or reason
         self._stop.set()
         self._kick.set()
 
@@ -237,10 +280,11 @@ class Master:
             if s is None or self._latched_seq.get(device) == s.seq:
                 continue
             self._latched_seq[device] = s.seq
+            # the blackboard's copy carries no wall clock (received_ns stays on device/<name>, diag/latency)
             if isinstance(s, m.MocapFrame):
-                self._publish(keys.MOCAP_INPUT(device), m.MocapInput(tick=t, frame=s))
+                self._publish(keys.MOCAP_INPUT(device), m.MocapInput(tick=t, frame=msgspec.structs.replace(s, received_ns=0)))
             else:
-                self._publish(keys.INPUT(device), m.Input(tick=t, sample=s))
+                self._publish(keys.INPUT(device), m.Input(tick=t, sample=msgspec.structs.replace(s, received_ns=0)))
             latency = m.Latency(tick=t, device=device, seq=s.seq, latency_ns=now - s.received_ns, skipped=counts.get(device, 1) - 1)
             self.bus.put(keys.LATENCY(device), latency)
 
@@ -382,29 +426,62 @@ class Master:
     # -- lockstep and replay: the barrier drives the ticks --------------------------------------------
     def _advance(self) -> None:
         """Close every complete tick and open the next ones, in the thread that completed
-        the barrier (no hand-over to another thread between ticks). Holds ``_step``."""
+        the barrier (no hand-over to another thread between ticks). Holds ``_step``.
+        A failure of the sim's own code ends the run, named, at once (never a stall)."""
         with self._step:
-            while not self._finished.is_set():
-                if self._open is not None:
-                    if not self.barrier.complete():
-                        return
-                    t = self._open
-                    with self._lock:
-                        got = [self._inbox.pop(slot) for slot in self._wanted_now if slot in self._inbox]
-                        self._closed = t
-                    late = list(self.schedule.late.get(t, [])) if self.schedule is not None else []
-                    self._close_tick(t, got, late)
-                    self._open = None
-                    self._next = t + 1
-                if not self._recorder_caught_up(self._next):
-                    self._flush_journal()  # the recorder needs what it has not had to catch up
-                    return  # resumed by the recorder's acknowledgement
-                if self._open_tick(self._next):
-                    self._finished.set()
-                    self._kick.set()
+            try:
+                self._advance_locked()
+            except Exception as exc:  # a bug or a world that cannot go on: the run ends, and says why
+                self._fail(exc)
+
+    def _fail(self, exc: Exception) -> None:
+        log.exception("the sim failed at tick %d", self._tick)
+        self.stop(f"the sim failed at tick {self._tick}: {type(exc).__name__}: {exc}")
+        self._failed = True
+
+    def _prune_inbox(self, t: int) -> None:
+        """Drop what can no longer be applied after tick ``t`` (replay: answers its ledger never lists)."""
+        if len(self._inbox) > 2 * len(self.order) + 2:
+            with self._lock:
+                for slot in [s for s in self._inbox if s[0] < t - windows.LATE_TICKS]:
+                    del self._inbox[slot]
+
+    def _advance_locked(self) -> None:
+        while not self._finished.is_set():
+            if self._open is not None:
+                if not self.barrier.complete():
                     return
-                self._open = self._next
-                self._arm(self._open)
+                t = self._open
+                with self._lock:
+                    got = [self._inbox.pop(slot) for slot in self._wanted_now if slot in self._inbox]
+                    self._closed = t
+                late = list(self.schedule.late.get(t, [])) if self.schedule is not None else []
+                self._close_tick(t, got, late)
+                self._prune_inbox(t)
+                self._open = None
+                self._next = t + 1
+            if not self._recorder_caught_up(self._next):
+                self._flush_journal()  # the recorder needs what it has not had to catch up
+                return  # resumed by the recorder's acknowledgement
+            if self._open_tick(self._next):
+                self._finished.set()
+                self._kick.set()
+                return
+            self._open = self._next
+            self._arm(self._open)
+
+    def _end_now(self) -> None:
+        """Close the open tick with nothing applied and publish the stop tick (``_step`` held)."""
+        try:
+            if self._open is not None and not self._failed:
+                self._close_tick(self._open, [], [])
+            if self._open is not None:
+                self._next, self._open = self._open + 1, None
+            self._open_tick(self._next)  # the stop tick
+        except Exception:  # the world cannot even stop cleanly: the run still ends, with its reason
+            log.exception("the sim failed while stopping at tick %d", self._next)
+        finally:
+            self._finished.set()
 
     def _on_progress(self) -> None:
         if self._open is None or self.barrier.complete():
@@ -421,11 +498,7 @@ class Master:
                     break
                 waited = self.clock() - self._opened_at
                 if self._stop.is_set():
-                    if self._open is not None:  # close the open tick with nothing applied
-                        self._close_tick(self._open, [], [])
-                        self._next, self._open = self._open + 1, None
-                    self._open_tick(self._next)  # the stop tick
-                    self._finished.set()
+                    self._end_now()
                     break
                 if waited < cfg.deadline_s:
                     continue
@@ -433,7 +506,11 @@ class Master:
                     unacked = [payload for _t, payload in self._unacked]
                 self._flush_journal()  # a stalled run: the recorder gets every tick up to the stall
                 t = self._tick
-                waiting = [name for name, _tick in self.barrier.waiting] or ["recorder (back-pressure)"]
+                with self._lock:
+                    recorder_up = keys.RECORDER in self._alive
+                waiting = [name for name, _tick in self.barrier.waiting] or [
+                    "recorder (back-pressure)" if recorder_up else "recorder (lost: its process is not alive)"
+                ]
                 with self._lock:
                     lost = [w for w in waiting if w in self.order and w not in self._alive]
                 tick_bytes = self.store.latest(keys.TICK.name) if self.barrier.waiting else None
@@ -467,6 +544,7 @@ class Master:
             if late:
                 self.bus.put(keys.LATE, m.Late(tick=t, agents=late))
             self._close_tick(t, got, late)
+            self._prune_inbox(t)
             next_end = max(next_end + period, self.clock())
             t += 1
 
@@ -474,14 +552,45 @@ class Master:
         self._last_tick = self.schedule.last_tick if self.schedule is not None else self.config.max_ticks
         if self.schedule is None and self.config.mode == "realtime":
             self._journal_every = 1  # a human is watching: the recorder gets each tick at once
-            self._run_realtime()
+            try:
+                self._run_realtime()
+            except Exception as exc:  # the sim's own failure: named, and the stop tick still sent
+                self._fail(exc)
+                with self._step:
+                    self._open, self._next = None, self._tick + 1
+                    self._end_now()
         else:
             self._event_driven = True
             self._advance()
             self._watch()
         outcome = self.world.outcome(self._tick)
-        self.store.put(keys.OUTCOME, outcome)
+        self._journal_add(keys.OUTCOME, self.store.put(keys.OUTCOME, outcome))
+        with self._step:
+            self._flush_journal()
+        self._wait_recorded()
         return outcome
+
+    def _wait_recorded(self, deadline_s: float = 10.0) -> None:
+        """Return once the recorder has acknowledged the stop tick (it has the whole run), sending
+        what it has not acknowledged again every half second; a recorder that is gone is not waited for."""
+        if not self.config.recorder:
+            return
+        end = self.clock() + deadline_s
+        while self._ack < self._tick and self.clock() < end:
+            with self._lock:
+                gone = keys.RECORDER not in self._alive
+                unacked = [payload for _t, payload in self._unacked]
+            if gone:  # its last acknowledgement may still be on its way
+                self._acked.wait(1.0)
+                if self._ack < self._tick:
+                    log.error("the recorder is gone before acknowledging the stop tick %d (last: %d)", self._tick, self._ack)
+                return
+            for payload in unacked:
+                self.bus.put_raw(keys.JOURNAL, payload, express=True)
+            self._acked.wait(0.5)
+            self._acked.clear()
+        if self._ack < self._tick:
+            log.error("the recorder did not acknowledge the stop tick %d within %.0f s (last: %d)", self._tick, deadline_s, self._ack)
 
 
 def _strip_tick(payload: bytes) -> bytes:

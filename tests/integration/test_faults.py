@@ -71,23 +71,25 @@ def launch_text(agents: str, **extra: object) -> str:
     return "\n".join(lines) + "\nagents:\n" + agents
 
 
-def test_killed_agent_is_named_at_the_barrier_and_reported(tmp_path: Path, out: Path) -> None:
-    """An agent SIGKILLed mid-run: the master records a stall naming it, the launcher reports it, exit is non-zero."""
+def test_killed_agent_is_named_at_once_and_ends_the_run(tmp_path: Path, out: Path) -> None:
+    """An agent SIGKILLed mid-run (restart: never): the launcher names it at once and ends the run
+    (exit 3, the reason printed), without waiting out the stall timeout; the recording holds the run up to the stop."""
     path = write_launch(
         tmp_path / "kill",
-        launch_text("  - {name: attraction, kind: attraction}\n  - {name: victim, kind: 'user_agents:DieAt', params: {at: 20}}\n"),
+        launch_text("  - {name: attraction, kind: attraction}\n  - {name: victim, kind: 'user_agents:DieAt', params: {at: 20}}\n", stall_timeout_s=600),
         files={"user_agents.py": USER_AGENTS},
     )
     rec = tmp_path / "kill.mcap"
-    p = cli("launch", str(path), "--out", str(out), "--record", str(rec))
-    assert p.returncode != 0
+    p = cli("launch", str(path), "--out", str(out), "--record", str(rec), timeout=120)
+    assert p.returncode == 3, p.stdout
     assert "victim failed: killed by SIGKILL" in p.stdout
-    assert "tick 20: barrier held by victim" in p.stdout
-    stalls = [json.loads(r.payload) for r in read(rec).topic("diag/stall")]
-    assert stalls and stalls[0]["tick"] == 20 and stalls[0]["waiting_for"] == ["victim"]
-    assert any(s["lost"] == ["victim"] for s in stalls)
-    ticks = [json.loads(r.payload)["tick"] for r in read(rec).topic("tick")]
-    assert ticks[-1] >= 20  # everything up to the stall was recorded
+    why = "agent 'victim' died (killed by SIGKILL) and will not be restarted"
+    assert f"[launch] {why}: ending the run" in p.stdout
+    assert f"  aborted          {why}\n" in p.stdout
+    r = read(rec)
+    assert [json.loads(x.payload)["reason"] for x in r.topic("run/stop")] == [why]
+    ticks = [json.loads(x.payload) for x in r.topic("tick")]
+    assert ticks[-1]["tick"] >= 20 and ticks[-1]["stop"]  # everything up to the loss was recorded, and the stop
 
 
 def test_restarted_agent_rejoins_and_the_result_is_unchanged(tmp_path: Path, out: Path) -> None:
@@ -148,7 +150,7 @@ def test_foreign_malformed_messages_are_rejected_and_the_run_completes(tmp_path:
     r = read(rec)
     rejected = [json.loads(x.payload) for x in r.records if x.topic.startswith("diag/rejected/")]
     texts = " | ".join(f"{x['writer']}: {x['expected']} / {x['got']}" for x in rejected)
-    assert "intruder: a JSON Contribution/2 message" in texts
+    assert "intruder (unauthenticated): a JSON Contribution/2 message" in texts  # it holds no run key (bus/seal.py)
     assert "schema version '9'" in texts
     assert "a contribution written by attraction" in texts
     assert "Number out of range" in texts or "finite" in texts

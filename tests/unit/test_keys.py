@@ -30,8 +30,8 @@ def test_str_is_the_name() -> None:
 def test_family_call_fills_the_owner() -> None:
     """KeyFamily(owner) is a Key named after the pattern, with the family's type and flags."""
     key = keys.CONTRIBUTION("attraction")
-    assert key == Key("agent/attraction/contribution", m.Contribution, blackboard=False, deterministic=True)
-    assert keys.INPUT("pad") == Key("input/pad", m.Input, blackboard=True, deterministic=True)
+    assert key == Key("agent/attraction/contribution", m.Contribution, blackboard=False, deterministic=True, writer="attraction")
+    assert keys.INPUT("pad") == Key("input/pad", m.Input, blackboard=True, deterministic=True, writer="sim")
     assert keys.DEVICE("pad").deterministic is False
 
 
@@ -122,14 +122,17 @@ def test_recorded_exprs_exclude_agent_contributions() -> None:
     assert not any("contribution" in e for e in exprs)
 
 
-def test_recorded_exprs_include_state_and_journal() -> None:
-    """The recorder subscribes to the state, the journal (the tick and the ledger) and every other family but its own ack."""
+def test_recorded_exprs_are_the_journal_and_what_is_not_deterministic() -> None:
+    """The recorder subscribes to the journal and every non-deterministic key and family but its
+    own ack; the deterministic keys (state, tick, outcome) come only in the journal."""
     exprs = keys.recorded_exprs("r")
-    for key in (keys.SCENE, keys.POSES, keys.COLLISION, keys.CONTROL, keys.JOURNAL, keys.OUTCOME):
-        assert key.expr("r") in exprs
-    assert keys.TICK.expr("r") not in exprs and keys.LEDGER.expr("r") not in exprs  # they come in the journal
-    for family in (keys.INPUT, keys.DEVICE, keys.AGENT_INFO, keys.REJECTED, keys.LATENCY, keys.LOG):
+    assert keys.JOURNAL.expr("r") in exprs
+    for key in (keys.SCENE, keys.POSES, keys.COLLISION, keys.CONTROL, keys.OUTCOME, keys.TICK, keys.LEDGER):
+        assert key.expr("r") not in exprs
+    for family in (keys.DEVICE, keys.AGENT_INFO, keys.REJECTED, keys.LATENCY, keys.LOG):
         assert family.wildcard("r") in exprs
+    for family in (keys.INPUT, keys.AGENT_MEMO, keys.PLANT, keys.CONTRIBUTION):
+        assert family.wildcard("r") not in exprs
     assert keys.RECORDER_ACK.expr("r") not in exprs
     assert len(exprs) == len(set(exprs))
 
@@ -151,3 +154,14 @@ def test_diagnostics_are_not_deterministic() -> None:
     """Every ``diag/`` key is left out of replay's comparison."""
     diag = [k for k in keys.KEYS if k.name.startswith("diag/")] + [f for f in keys.FAMILIES if f.pattern.startswith("diag/")]
     assert diag and all(not k.deterministic for k in diag)
+
+
+def test_every_key_names_its_one_writer() -> None:
+    """Each key says who may write it: the sim its state and the tick protocol, the owner its own
+    family's keys, the recorder its acknowledgement; only control requests are open to anyone."""
+    assert keys.TICK.writer == keys.JOURNAL.writer == keys.OUTCOME.writer == keys.CONTROL.writer == "sim"
+    assert keys.RECORDER_ACK.writer == "recorder"
+    assert keys.CONTRIBUTION("a").writer == "a" and keys.DEVICE("pad").writer == "pad" and keys.REJECTED("x").writer == "x"
+    assert keys.AGENT_MEMO("a").writer == "sim" and keys.INPUT("pad").writer == "sim" and keys.PLANT("f").writer == "sim"
+    assert keys.CONTROL_REQUEST.may_write("anybody") and not keys.TICK.may_write("sim (unauthenticated)")
+    assert [k.name for k in keys.KEYS if k.writer == ""] == [keys.LEADER_MOTION.name, keys.CONTROL_REQUEST.name]

@@ -105,13 +105,16 @@ def test_ledger_lists_contributions_in_launch_order() -> None:
 
 
 def test_journal_holds_every_tick_and_ledger_once_in_order() -> None:
-    """The recorder's journal carries the exact tick bytes published and each step's ledger, in order, a few ticks per message."""
+    """The recorder's journal carries, in order, a few ticks per message, exactly the bytes the sim
+    published on every deterministic key (state, tick, outcome) and each step's ledger."""
     bus = run_master("shuffle", ticks=20)
     journals = [codec.decode(keys.JOURNAL, p) for k, p in bus.published if k == "tick/journal"]
     assert 2 <= len(journals) < 20  # batched: fewer messages than ticks
     entries = [(topic, bytes(raw)) for j in journals for topic, raw in j.entries]
-    assert [p for t, p in entries if t == "tick"] == [p for k, p in bus.published if k == "tick"]
-    assert [t for t, _ in entries] == ["tick", *["tick/ledger", "tick"] * 20]  # tick 0, then each step's ledger and the next tick
+    published = [(k, p) for k, p in bus.published if k == "tick/ledger" or (keys.lookup(k).deterministic and keys.lookup(k).writer == "sim")]
+    assert [e for e in entries if e[0] != "tick/ledger"] == published
+    assert [t for t, _ in entries if t in ("tick", "tick/ledger")] == ["tick", *["tick/ledger", "tick"] * 20]  # tick 0, then each step's ledger and the next tick
+    assert entries[-1][0] == "run/outcome"
     ledgers = [codec.decode(keys.LEDGER, p) for t, p in entries if t == "tick/ledger"]
     assert [lg.tick for lg in ledgers] == list(range(20))
     first = [codec.decode(keys.CONTRIBUTION("a"), bytes(r)).agent for r in ledgers[0].contributions]
@@ -150,7 +153,7 @@ def test_foreign_and_stale_inputs_are_rejected() -> None:
     text = " | ".join(bus.rejected)
     assert "expected a contribution written by a, got agent='a' written by 'intruder'" in text
     assert "one for agent 'z'" in text
-    assert "expected seq > 5 (strictly increasing), got seq 4" in text
+    assert "expected seq in 6..1048581 (strictly increasing, bounded jumps), got seq 4" in text
     assert len(bus.rejected) == 3
 
 
@@ -249,3 +252,102 @@ def test_a_stalled_tick_and_unacknowledged_journals_are_sent_again_and_the_run_i
     assert {7} <= {s.tick for s in stalls}
     assert _protocol(bus) == _protocol(clean)
     assert master._inbox == {} and bus.rejected == []  # the late copy was dropped, not kept or rejected
+
+
+def idle_master(agents: tuple[str, ...] = ("a",), recorder: bool = False) -> tuple[FakeBus, Master]:
+    bus = FakeBus()
+    cfg = MasterConfig(max_ticks=3, agents=[(a, 1, False) for a in agents], devices=[("dev", False)], stop_on_goal=False, recorder=recorder)
+    master = Master(bus, cfg, World(SCENE))  # type: ignore[arg-type]
+    return bus, master
+
+
+def test_contributions_and_samples_outside_the_tick_window_are_refused() -> None:
+    """Far-future and too-old ticks are refused and recorded, never held in the inbox."""
+    bus, master = idle_master()
+    for t in (2, 10**9, -300):
+        c = m.Contribution(tick=t, agent="a")
+        master._on_contribution(keys.CONTRIBUTION("a"), c, "a", codec.encode(c))
+    s = m.DeviceSample(tick=10**9, device="dev", seq=1, device_time_ns=0, received_ns=0, translation=(0.0, 0.0, 0.0), rotation=(0.0, 0.0, 0.0))
+    master._on_device(keys.DEVICE("dev"), s, "dev")
+    assert master._inbox == {} and master._samples == {}
+    assert bus.rejected == [
+        "on agent/a/contribution from a: expected a contribution for a tick in -256..1 (the open tick is 0), got one for tick 2",
+        "on agent/a/contribution from a: expected a contribution for a tick in -256..1 (the open tick is 0), got one for tick 1000000000",
+        "on agent/a/contribution from a: expected a contribution for a tick in -256..1 (the open tick is 0), got one for tick -300",
+        "on device/dev/sample from dev: expected a sample stamped with a tick in -256..1 (the open tick is 0), got tick 1000000000",
+    ]
+
+
+def test_the_inbox_is_bounded() -> None:
+    """Past its bound the inbox refuses what comes, saying so; it never grows without limit."""
+    bus, master = idle_master(agents=tuple(f"x{i}" for i in range(100)))
+    master._inbox_max = 3
+    for i in range(5):
+        c = m.Contribution(tick=0, agent=f"x{i}")
+        master._on_contribution(keys.CONTRIBUTION(f"x{i}"), c, f"x{i}", codec.encode(c))
+    assert len(master._inbox) == 3
+    assert bus.rejected[-1] == "on agent/x4/contribution from x4: expected room in the sim's inbox (at most 3 contributions held), got one for tick 0 with the inbox full"
+
+
+def test_only_the_recorder_acknowledges_and_never_the_future() -> None:
+    """An acknowledgement from another writer, or of a tick not opened yet, changes nothing."""
+    bus, master = idle_master(recorder=True)
+    master._on_ack(keys.RECORDER_ACK, m.RecorderAck(tick=0), "recorder (unauthenticated)")
+    master._on_ack(keys.RECORDER_ACK, m.RecorderAck(tick=10**9), "recorder")
+    assert master._ack == -1
+    master._on_ack(keys.RECORDER_ACK, m.RecorderAck(tick=0), "recorder")
+    assert master._ack == 0
+    assert bus.rejected == [
+        "on recorder/ack from recorder (unauthenticated): expected an acknowledgement written by recorder, got one written by recorder (unauthenticated)",
+        "on recorder/ack from recorder: expected an acknowledgement of a tick ≤ 0 (the last tick opened), got tick 1000000000",
+    ]
+
+
+def test_a_launcher_may_stop_the_run_and_nobody_else() -> None:
+    """A stop from a process that is not a launcher is refused; a launcher's ends the run with its reason."""
+    bus, master = idle_master()
+    stop = m.RunStop(tick=-1, reason="agent 'a' died (exit code 3) and will not be restarted")
+    master._on_run_stop(keys.RUN_STOP, stop, "a")
+    master._on_run_stop(keys.RUN_STOP, stop, "launcher-b (unauthenticated)")
+    assert not master.aborted
+    master._on_run_stop(keys.RUN_STOP, stop, "launcher-b")
+    assert master.aborted == stop.reason
+    master._on_run_stop(keys.RUN_STOP, m.RunStop(tick=-1, reason="later"), "launcher")
+    assert master.aborted == stop.reason  # the first reason is the run's
+    assert len(bus.rejected) == 2
+
+
+class BrokenWorld(World):
+    def apply(self, motions):  # type: ignore[no-untyped-def]
+        if self.version >= 0 and getattr(self, "_calls", 0) >= 2:
+            raise FloatingPointError("the pose went to inf")
+        self._calls = getattr(self, "_calls", 0) + 1
+        return super().apply(motions)
+
+
+def test_a_failing_step_ends_the_run_at_once_and_names_itself() -> None:
+    """The sim's own failure in a tick ends the run with the stop tick and a reason that says where,
+    never a stall blamed on someone else."""
+    bus = FakeBus()
+    cfg = MasterConfig(max_ticks=50, agents=[("a", 1, False)], stop_on_goal=False, deadline_s=30.0)
+    master = Master(bus, cfg, BrokenWorld(SCENE))  # type: ignore[arg-type]
+    bus.master = master
+    done = threading.Thread(target=master.run, daemon=True)
+    done.start()
+    done.join(20)
+    assert not done.is_alive(), "the run did not end"
+    assert master.aborted == "the sim failed at tick 2: FloatingPointError: the pose went to inf"
+    ticks = [codec.decode(keys.TICK, p) for k, p in bus.published if k == "tick"]
+    assert ticks[-1].stop and ticks[-1].tick == 3
+    assert not any(k == "diag/stall" for k, _ in bus.published)
+
+
+def test_the_blackboard_copy_of_a_sample_carries_no_wall_clock() -> None:
+    """input/<device> holds the sample as latched, with received_ns zeroed: identical runs give identical bytes."""
+    bus, master = idle_master()
+    s = m.DeviceSample(tick=0, device="dev", seq=1, device_time_ns=5, received_ns=123456789, translation=(1.0, 0.0, 0.0), rotation=(0.0, 0.0, 0.0))
+    master._on_device(keys.DEVICE("dev"), s, "dev")
+    master._latch(0)
+    [payload] = [p for k, p in bus.published if k == "input/dev"]
+    latched = codec.decode(keys.INPUT("dev"), payload).sample
+    assert latched.received_ns == 0 and latched.device_time_ns == 5 and latched.translation == (1.0, 0.0, 0.0)

@@ -25,6 +25,7 @@ class FakeBus:
         self.sent: list[tuple[str, bytes]] = []
         self.latest: dict[str, bytes] = {}
         self.queries: list[list[str]] = []
+        self.rejected: list[str] = []
 
     def put(self, key: keys.Key, msg: m.Message, express: bool = False) -> bytes:
         payload = codec.encode(msg)
@@ -39,7 +40,7 @@ class FakeBus:
         return {n: (self.latest[n], "sim") for n in names or [] if n in self.latest}
 
     def reject(self, exc: Exception) -> None:
-        raise AssertionError(exc)
+        self.rejected.append(str(exc))
 
     def contributions(self, agent: str) -> list[bytes]:
         return [p for k, p in self.sent if k == keys.CONTRIBUTION(agent).name]
@@ -74,8 +75,10 @@ def test_a_tick_answered_and_sent_again_gets_the_same_bytes_again() -> None:
     runner._on_tick(keys.TICK, tick(3), "sim")  # the master's resend: the answer was lost in flight
     assert bus.contributions("mover") == first * 2
     assert runner.steps == 1  # not stepped again: the same bytes
-    runner._on_tick(keys.TICK, tick(2), "sim")  # an older tick: nothing
+    assert bus.rejected == []
+    runner._on_tick(keys.TICK, tick(2), "sim")  # an older tick: a copy, refused and recorded
     assert bus.contributions("mover") == first * 2
+    assert bus.rejected == ["on tick from sim: expected tick 3 or later (the last one seen), got tick 2 (an old copy)"]
 
 
 def test_a_tick_sent_again_whose_state_was_lost_fetches_it_and_answers() -> None:
