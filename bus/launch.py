@@ -27,7 +27,12 @@ security: {tls: true, auth: true, acl: true}  # across hosts the default; certif
 ```
 
 The order of ``agents`` is the fixed order contributions are applied in.
-Validation errors name the file, the field and the line.
+Validation errors name the file, the field and the line. Every number is finite
+(``.inf`` only for ``physics.feasibility.tolerance_deg``) and in its range
+(``bus/limits.py``: e.g. 0 < tick_hz <= 100000, 0 < delta_pos <= 1 m,
+0 < delta_or <= π rad); agent and device names are one key segment, unique
+across agents and devices, and none of the built-in processes' names
+(``limits.RESERVED_NAMES``).
 """
 
 from __future__ import annotations
@@ -40,7 +45,7 @@ from typing import Literal
 
 import msgspec
 
-from ardoise.bus import physics_spec, specfile
+from ardoise.bus import limits, physics_spec, specfile
 from ardoise.bus.physics_spec import PhysicsEntry
 from ardoise.bus.session import BusConfig
 from ardoise.errors import SpecError
@@ -159,48 +164,104 @@ class Launch(msgspec.Struct, frozen=True):
 
 _NAME_OK = set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-")
 
+# The fields where a launch file may write .inf (every other number must be finite, specfile.convert).
+ALLOW_INF = (("physics", "feasibility", "tolerance_deg"),)  # .inf: position only
+
+# The launch file's top-level numbers and their ranges (bus/limits.py).
+RANGES = {
+    "tick_hz": limits.TICK_HZ,
+    "max_ticks": limits.MAX_TICKS,
+    "delta_pos": limits.DELTA_POS,
+    "delta_or": limits.DELTA_OR,
+    "deadline_s": limits.DEADLINE_S,
+    "stall_timeout_s": limits.STALL_TIMEOUT_S,
+    "seed": limits.SEED,
+}
+
 
 def _check(spec: LaunchSpec, source: str, lines: dict) -> None:
     def err(path: tuple, reason: str) -> SpecError:
         return specfile.spec_error(source, lines, path, reason)
 
-    if spec.tick_hz <= 0:
-        raise err(("tick_hz",), f"must be > 0, got {spec.tick_hz}")
-    if spec.max_ticks < 1:
-        raise err(("max_ticks",), f"must be >= 1, got {spec.max_ticks}")
-    for field in ("delta_pos", "delta_or", "deadline_s"):
-        if getattr(spec, field) <= 0:
-            raise err((field,), f"must be > 0, got {getattr(spec, field)}")
-    if spec.seed < 0:
-        raise err(("seed",), f"must be an integer >= 0 (0: the scene's start as written), got {spec.seed}")
+    def in_range(path: tuple, value: object, r: limits.Range) -> None:
+        problem = r.problem(value)
+        if problem:
+            raise err(path, problem)
+
+    for field, r in RANGES.items():
+        in_range((field,), getattr(spec, field), r)
     if not set(spec.run) <= _NAME_OK or not spec.run:
         raise err(("run",), f"must be letters, digits, '-' or '_', got {spec.run!r}")
-    seen: dict[str, int] = {}
+    seen: dict[str, str] = {}  # agents and devices share one namespace on the bus
+    for group, entries in (("agents", spec.agents), ("devices", spec.devices)):
+        for i, e in enumerate(entries):
+            _check_name(e.name, (group, i, "name"), seen, err)
+            seen[e.name] = f"{group}[{i}]"
+            in_range((group, i, "max_restarts"), e.max_restarts, limits.MAX_RESTARTS)
+    agents = [a.name for a in spec.agents]
     for i, a in enumerate(spec.agents):
-        if not set(a.name) <= _NAME_OK or not a.name:
-            raise err(("agents", i, "name"), f"must be letters, digits, '-' or '_', got {a.name!r}")
-        if a.name in seen:
-            raise err(("agents", i, "name"), f"duplicate agent name {a.name!r} (first at agents[{seen[a.name]}])")
-        seen[a.name] = i
-        if a.rate < 1:
-            raise err(("agents", i, "rate"), f"must be an integer >= 1 (a period in ticks), got {a.rate}")
+        in_range(("agents", i, "rate"), a.rate, limits.RATE)
         if ":" not in a.kind:
             from ardoise.agents.registry import BUILTIN
 
             if a.kind not in BUILTIN:
                 raise err(("agents", i, "kind"), f"unknown agent kind {a.kind!r}: expected one of {', '.join(sorted(BUILTIN))} or module:Class")
     for i, d in enumerate(spec.devices):
-        if not set(d.name) <= _NAME_OK or not d.name:
-            raise err(("devices", i, "name"), f"must be letters, digits, '-' or '_', got {d.name!r}")
         if d.kind in NEEDS_FILE and not d.file:
             raise err(("devices", i, "file"), f"a {d.kind} device needs a file")
         if d.kind == "recording" and not d.source:
             raise err(("devices", i, "source"), "a recording device needs the name of the recorded device to feed back")
         if d.lockstep and d.kind not in PLAYERS:
             raise err(("devices", i, "lockstep"), f"a live {d.kind} device cannot be lockstep (only {', '.join(PLAYERS)} can)")
+        in_range(("devices", i, "port"), d.port, limits.PORT)
+        _check_device_io(d, ("devices", i), agents, err)
     if spec.physics is not None:
         physics_spec.check(spec.physics, spec.tick_hz, spec.devices, err)
     _check_hosts(spec, err)
+
+
+def _check_name(name: str, path: tuple, seen: dict[str, str], err) -> None:  # type: ignore[no-untyped-def]
+    """An agent's or a device's name: one key segment, not a built-in process's, not taken."""
+    if not set(name) <= _NAME_OK or not name:
+        raise err(path, f"must be letters, digits, '-' or '_', got {name!r}")
+    if limits.reserved(name):
+        raise err(path, f"{name!r} is reserved for a built-in process; reserved names: {limits.reserved_text()}")
+    if name in seen:
+        what = "agent" if path[0] == "agents" else "device"
+        first = seen[name]
+        if first.startswith(path[0]):
+            raise err(path, f"duplicate {what} name {name!r} (first at {first})")
+        raise err(path, f"{what} name {name!r} is taken by {first}: agents and devices share one namespace on the bus")
+
+
+def _check_device_io(d: DeviceEntry, at: tuple, agents: list[str], err) -> None:  # type: ignore[no-untyped-def]
+    """A device's axis shaping and button actions, as its process will build them (devices/shaping.py)."""
+    from ardoise.devices.shaping import ButtonMap, Shaping
+    from ardoise.errors import InvalidParameter
+
+    sh = d.shaping
+    for field, r in (("dead_zone", limits.DEAD_ZONE), ("full_scale", limits.FULL_SCALE)):
+        problem = r.problem(getattr(sh, field))
+        if problem:
+            raise err(at + ("shaping", field), problem)
+    try:
+        Shaping(sh.dead_zone, sh.sensitivity, sh.axes, sh.full_scale)
+    except InvalidParameter as exc:
+        raise err(at + ("shaping",), str(exc)) from None
+    try:
+        actions = ButtonMap(d.buttons).actions
+    except InvalidParameter as exc:
+        raise err(at + ("buttons",), str(exc)) from None
+    for button, action in actions.items():
+        path = at + ("buttons",)
+        r = {"rate": limits.RATE, "delta_pos": limits.DELTA_POS, "delta_or": limits.DELTA_OR}.get(action.kind)
+        value = action.value
+        if action.kind == "rate" and value is not None and float(value).is_integer():
+            value = int(value)
+        if r is not None and (problem := r.problem(value)):
+            raise err(path, f"button {button}: {action.kind} {problem}")
+        if action.kind in ("pause", "work", "rate") and action.agent not in agents:
+            raise err(path, f"button {button}: unknown agent {action.agent!r}; agents: {', '.join(agents) or 'none'}")
 
 
 def _check_hosts(spec: LaunchSpec, err) -> None:  # type: ignore[no-untyped-def]
@@ -248,7 +309,7 @@ def new_run_id(name: str) -> str:
 
 def load(path: str | os.PathLike, run_id: str | None = None) -> Launch:
     """Load and validate a launch file; raises :class:`SpecError` naming field and line."""
-    spec, lines, text = specfile.load(path, LaunchSpec)
+    spec, lines, text = specfile.load(path, LaunchSpec, finite=True, allow_inf=ALLOW_INF)
     source = str(path)
     _check(spec, source, lines)
     base = Path(path).resolve().parent

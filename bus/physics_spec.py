@@ -39,6 +39,7 @@ from typing import Literal
 
 import msgspec
 
+from ardoise.bus import limits
 from ardoise.errors import SpecError
 
 Vec3 = tuple[float, float, float]
@@ -141,6 +142,8 @@ def check(physics: PhysicsEntry, tick_hz: float, devices: list, err: ErrorAt) ->
     n = 1.0 / (tick_hz * physics.dt_s)
     if abs(n - round(n)) > 1e-6 or round(n) < 1:
         raise err(at + ("dt_s",), f"the tick period 1/{tick_hz:g} s must be a whole number of steps of {physics.dt_s:g} s, got {n:.6g}")
+    if round(n) > limits.MAX_SUBSTEPS:
+        raise err(at + ("dt_s",), f"expected at most {limits.MAX_SUBSTEPS} steps per tick, got {n:.6g} (1/{tick_hz:g} s in steps of {physics.dt_s:g} s)")
     positive(("scale",), physics.scale, "a scale")
     positive(("B_a", "base"), physics.B_a.base, "a damping")
     positive(("B_a", "joints"), physics.B_a.joints, "a damping")
@@ -172,12 +175,14 @@ def check(physics: PhysicsEntry, tick_hz: float, devices: list, err: ErrorAt) ->
         if t.name in tools:
             raise err(at + ("tools", i, "name"), f"duplicate tool {t.name!r}")
         tools[t.name] = i
-        if not (t.length_m >= 0.0 and t.radius_m > 0.0):
-            raise err(at + ("tools", i, "length_m"), f"expected length_m >= 0 and radius_m > 0 [m], got {t.length_m}, {t.radius_m}")
+        if not (math.isfinite(t.length_m) and math.isfinite(t.radius_m) and t.length_m >= 0.0 and t.radius_m > 0.0):
+            raise err(at + ("tools", i, "length_m"), f"expected finite length_m >= 0 and radius_m > 0 [m], got {t.length_m}, {t.radius_m}")
+        for field in ("position", "rpy"):
+            _finite(getattr(t, field), at + ("tools", i, field), err)
     check_guides(physics.guides, at + ("guides",), err)
     c = physics.contacts
-    if not (c.margin_m >= 0.0):
-        raise err(at + ("contacts", "margin_m"), f"expected a clearance >= 0 [m], got {c.margin_m}")
+    if not (math.isfinite(c.margin_m) and c.margin_m >= 0.0):
+        raise err(at + ("contacts", "margin_m"), f"expected a finite clearance >= 0 [m], got {c.margin_m}")
     positive(("contacts", "activation_m"), c.activation_m, "an activation distance [m]")
     if isinstance(c.self_collision, list):
         for i, pair in enumerate(c.self_collision):
@@ -198,6 +203,12 @@ def check_guides(guides: list[GuideEntry], at: tuple, err: ErrorAt) -> None:
         if g.name in seen:
             raise err(path + ("name",), f"duplicate guide {g.name!r} (first at guides[{seen[g.name]}])")
         seen[g.name] = i
+        for field in ("axis", "origin", "tool_axis", "spot", "lamp_axis"):
+            _finite(getattr(g, field), path + (field,), err)
+        for field in ("axis", "tool_axis", "lamp_axis"):
+            v = getattr(g, field)
+            if v is not None and not any(v):
+                raise err(path + (field,), f"expected a direction (not the zero vector), got {list(v)}")
         if g.kind == "prismatic":
             if g.axis is None:
                 raise err(path + ("axis",), "a prismatic guide needs its axis (world)")
@@ -209,6 +220,7 @@ def check_guides(guides: list[GuideEntry], at: tuple, err: ErrorAt) -> None:
             for field in ("stiffness", "damping"):
                 if not isinstance(getattr(g, field), (int, float)):
                     raise err(path + (field,), f"an orientation guide's {field} is one number, got {getattr(g, field)}")
+                _gain(getattr(g, field), path + (field,), err, 1)
 
 
 def _gain(value: Gain, path: tuple, err: ErrorAt, full: int) -> None:
@@ -218,3 +230,8 @@ def _gain(value: Gain, path: tuple, err: ErrorAt, full: int) -> None:
     values = [value] if isinstance(value, (int, float)) else value
     if not all(math.isfinite(v) and v >= 0.0 for v in values):
         raise err(path, f"expected finite numbers >= 0, got {value}")
+
+
+def _finite(value: Vec3 | None, path: tuple, err: ErrorAt) -> None:
+    if value is not None and not all(math.isfinite(v) for v in value):
+        raise err(path, f"expected finite numbers, got {list(value)}")

@@ -7,11 +7,18 @@ what was expected and what arrived, e.g.::
 
     trap.yaml:14: field `agents[1].rate`: Expected `int`, got `str`
 
+With ``finite=True`` (launch files) every number must be finite: YAML's
+``.nan``, ``.inf`` and ``-.inf`` (and ``1.0e+309``, which reads as inf) are
+refused at their line, except ±inf in the fields named in ``allow_inf`` (e.g. a
+tolerance where ``.inf`` means "ignored"). A number PyYAML reads as text
+(``1e3``: YAML 1.1 wants a ``.`` before the exponent) is refused with that hint.
 """
 
 from __future__ import annotations
 
+import math
 import re
+from collections.abc import Collection, Iterator
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -78,12 +85,39 @@ def line_of(lines: dict[tuple, int], path: tuple) -> int | None:
     return lines.get(path)
 
 
-def convert(data: Any, type_: type[T], source: str, lines: dict[tuple, int]) -> T:
-    """Convert plain data into ``type_``; errors name the field and its line."""
+_EXPONENT_TEXT = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+\Z")  # 1e3: text to PyYAML (YAML 1.1)
+
+
+def _non_finite(data: Any, path: tuple = ()) -> Iterator[tuple[tuple, float]]:
+    """Every NaN or infinite float of plain YAML data, with its path."""
+    if isinstance(data, float):
+        if not math.isfinite(data):
+            yield path, data
+    elif isinstance(data, dict):
+        for key, value in data.items():
+            yield from _non_finite(value, path + (key,))
+    elif isinstance(data, list):
+        for i, value in enumerate(data):
+            yield from _non_finite(value, path + (i,))
+
+
+def _value_at(data: Any, path: tuple) -> Any:
+    for p in path:
+        try:
+            data = data[p]
+        except (KeyError, IndexError, TypeError):
+            return None
+    return data
+
+
+def convert(data: Any, type_: type[T], source: str, lines: dict[tuple, int], finite: bool = False, allow_inf: Collection[tuple] = ()) -> T:
+    """Convert plain data into ``type_``; errors name the field and its line.
+
+    ``finite``: every float must be finite, but ±inf is let through at the paths in ``allow_inf``."""
     if data is None:
         raise SpecError(f"{source}: empty file, expected a mapping for {type_.__name__}")
     try:
-        return msgspec.convert(data, type_, strict=True)
+        out = msgspec.convert(data, type_, strict=True)
     except msgspec.ValidationError as exc:
         msg = str(exc)
         m = _PATH_RE.search(msg)
@@ -96,9 +130,16 @@ def convert(data: Any, type_: type[T], source: str, lines: dict[tuple, int]) -> 
         if "Object missing required field" in reason:
             field = reason.split("`")[1] if "`" in reason else "?"
             reason = f"missing required field `{field}`"
+        value = _value_at(data, path)
+        if "float" in reason and reason.endswith("got `str`") and isinstance(value, str) and _EXPONENT_TEXT.match(value.strip()):
+            reason += f" {value!r} (YAML reads an exponent without a '.' as text: write e.g. 1.0e3 for 1000)"
         line = line_of(lines, path)
         where = f"{source}:{line}" if line else source
         raise SpecError(f"{where}: field `{_format_path(path)}`: {reason}") from None
+    for path, value in _non_finite(data) if finite else ():
+        if math.isnan(value) or path not in allow_inf:
+            raise spec_error(source, lines, path, f"must be a finite number, got {value}")
+    return out
 
 
 def spec_error(source: str, lines: dict[tuple, int], path: tuple, reason: str) -> SpecError:
@@ -108,8 +149,10 @@ def spec_error(source: str, lines: dict[tuple, int], path: tuple, reason: str) -
     return SpecError(f"{where}: field `{_format_path(path)}`: {reason}")
 
 
-def load(path: str | Path, type_: type[T]) -> tuple[T, dict[tuple, int], str]:
-    """Read and convert a YAML spec file; return the spec, its line map and its text."""
+def load(path: str | Path, type_: type[T], finite: bool = False, allow_inf: Collection[tuple] = ()) -> tuple[T, dict[tuple, int], str]:
+    """Read and convert a YAML spec file; return the spec, its line map and its text.
+
+    ``finite``: every number must be finite, but ±inf at the field paths in ``allow_inf``."""
     p = Path(path)
     try:
         text = p.read_text(encoding="utf-8")
@@ -118,4 +161,4 @@ def load(path: str | Path, type_: type[T]) -> tuple[T, dict[tuple, int], str]:
     except (OSError, UnicodeDecodeError) as exc:
         raise SpecError(f"{p}: cannot read: {exc}") from None
     data, lines = parse_yaml(text, str(p))
-    return convert(data, type_, str(p), lines), lines, text
+    return convert(data, type_, str(p), lines, finite, allow_inf), lines, text

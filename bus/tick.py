@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ardoise.bus import limits
 from ardoise.bus import messages as m
 
 
@@ -93,8 +94,9 @@ def apply_request(control: m.ControlState, req: m.ControlRequest, tick: int) -> 
             return control, f"unknown agent {req.agent!r}; agents: {', '.join(agents)}"
         a = agents[req.agent]
         rate = a.rate if req.rate is None else req.rate
-        if rate < 1:
-            return control, f"rate must be an integer >= 1 (a period in ticks), got {rate}"
+        problem = limits.RATE.problem(rate)
+        if problem:
+            return control, f"rate {problem}"
         agents[req.agent] = m.AgentControl(rate=rate, paused=a.paused if req.paused is None else req.paused)
     elif req.rate is not None or req.paused is not None:
         return control, "rate and paused need an agent"
@@ -109,8 +111,14 @@ def apply_request(control: m.ControlState, req: m.ControlRequest, tick: int) -> 
         return control, "guide_on needs a guide"
     dp = control.delta_pos if req.delta_pos is None else req.delta_pos
     do = control.delta_or if req.delta_or is None else req.delta_or
+    if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in (dp, do)):
+        return control, f"delta_pos and delta_or must be numbers, got {dp!r}, {do!r}"
     if not (math.isfinite(dp) and dp > 0 and math.isfinite(do) and do > 0):
         return control, f"delta_pos and delta_or must be finite and > 0, got {dp}, {do}"
+    for name, value, r in (("delta_pos", dp, limits.DELTA_POS), ("delta_or", do, limits.DELTA_OR)):
+        problem = r.problem(value)
+        if problem:
+            return control, f"{name} {problem}"
     return m.ControlState(tick=tick, delta_pos=dp, delta_or=do, agents=agents, guides=guides), ""
 
 

@@ -19,12 +19,14 @@ the FMU's variables), a source that is not a number on the blackboard.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import msgspec
 
+from ardoise.bus import limits
 from ardoise.errors import SpecError
 from ardoise.sim import fmu_inputs
 from ardoise.sim.fmu import FmuError, describe, mapping_problems
@@ -46,12 +48,21 @@ def check_fmus(fmus: list[Any], tick_hz: float, base: Path, err: Err) -> list[An
         if f.name in seen:
             raise err((i, "name"), f"duplicate FMU name {f.name!r} (first at fmus[{seen[f.name]}])")
         seen[f.name] = i
-        if f.timeout_s <= 0:
-            raise err((i, "timeout_s"), f"must be > 0, got {f.timeout_s}")
+        problem = limits.TIMEOUT_S.problem(f.timeout_s)
+        if problem:
+            raise err((i, "timeout_s"), problem)
+        problem = None if f.step_s is None else limits.STEP_S.problem(f.step_s)
+        if problem:
+            raise err((i, "step_s"), problem)
+        for var, value in f.parameters.items():
+            if isinstance(value, float) and not math.isfinite(value):  # a launch file has none (specfile), a hand-made entry may
+                raise err((i, "parameters", var), f"must be a finite number, got {value}")
         try:
-            substeps_of(f.step_s, tick_hz)
+            _, n = substeps_of(f.step_s, tick_hz)
         except ValueError as exc:
             raise err((i, "step_s"), str(exc)) from None
+        if n > limits.MAX_SUBSTEPS:
+            raise err((i, "step_s"), f"expected at most {limits.MAX_SUBSTEPS} steps per tick, got {n} (1/{tick_hz:g} s in steps of {f.step_s!r} s)")
         if not f.outputs:
             raise err((i, "outputs"), "name at least one FMU variable to publish on plant/" + f.name)
         if len(set(f.outputs)) != len(f.outputs):

@@ -86,7 +86,7 @@ def test_certs_and_the_router_config(tmp_path: Path) -> None:
         security.Secrets.load(launch)
     security.generate(launch, security.certs_dir(launch), list(access.of_launch(launch)))
     secrets = security.Secrets.load(launch)
-    assert set(secrets.passwords) >= {"sim", "recorder", "repulsion", "attraction", "spacemouse", "operator", "router-a", "router-b"}
+    assert set(secrets.passwords) >= {"sim", "recorder", "repulsion", "attraction", "spacemouse", "operator-tools", "router-a", "router-b"}
     assert (security.certs_dir(launch) / "users.txt").stat().st_mode & 0o077 == 0
     from cryptography import x509
 
