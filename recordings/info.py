@@ -1,4 +1,4 @@
-"""``ardoise info``: what a recording holds."""
+"""``ardoise info``: what a recording holds, and whether it is complete, cut, damaged or repaired."""
 
 from __future__ import annotations
 
@@ -25,20 +25,25 @@ class Info:
     complete: bool
     cut: bool = False  # the file was never closed (a killed recorder): read up to the cut
     recovered: str = ""  # what ``ardoise repair`` discarded, when the file is a repaired one
+    corrupt: tuple[str, ...] = ()  # the damaged records skipped (chunks failing their CRC), each named by its offset
 
     def lines(self) -> list[str]:
         if self.complete:
             state = "yes"
+        elif self.corrupt:
+            state = (f"no: corrupt: {len(self.corrupt)} damaged record(s) skipped" + (", and cut (not closed)" if self.cut else "")
+                     + "; run ardoise repair to keep the intact chunks")
         elif self.cut:
             state = "no: cut (not closed): run ardoise repair; read up to the cut"
         elif self.recovered:
-            state = f"no: recovered by ardoise repair from a cut file ({self.recovered})"
+            state = f"no: recovered by ardoise repair {self.recovered}"
         else:
             state = "no (closed before the run's stop tick)"
         out = [
             f"run        {self.run_id} ({self.mode})",
             f"ticks      {self.first_tick}..{self.last_tick}  sim duration {self.duration_s:.3f} s",
             f"complete   {state}",
+            *(f"damaged    {d}" for d in self.corrupt),
             f"drops      {sum(self.drops.values())}" + (f" {self.drops}" if self.drops else ""),
             f"errors     {self.rejected} rejected messages, {self.stalls} barrier stalls",
         ]
@@ -76,6 +81,19 @@ def info(rec: Recording) -> Info:
         stalls=counts.get(keys.STALL.name, 0),
         outcome=outcome,
         complete=rec.complete and rec.summary.get("complete") == "true",
-        cut=not rec.complete,
-        recovered=f"{rec.summary.get('discarded_bytes', '?')} bytes of its tail discarded" if rec.summary.get("recovered") == "true" else "",
+        cut=rec.cut,
+        recovered=_recovered(rec.summary) if rec.summary.get("recovered") == "true" else "",
+        corrupt=tuple(d.describe() for d in rec.damage) + ((rec.error,) if rec.error else ()),
     )
+
+
+def _recovered(summary: dict[str, str]) -> str:
+    """What ``ardoise repair`` left out, from the summary it wrote."""
+    dropped = json.loads(summary.get("discarded_chunks", "[]"))
+    if not dropped:
+        return f"from a cut file ({summary.get('discarded_bytes', '?')} bytes of its tail discarded)"
+    ranges = ", ".join(f"{d['record']} at bytes {d['start']}..{d['end']}" for d in dropped)
+    lost = json.loads(summary.get("ticks_lost", "[]"))
+    ticks = ", ".join(f"{a}..{'' if b is None else b}" for a, b in lost) or "none"
+    return (f"from a corrupt file ({len(dropped)} damaged record(s) dropped: {ranges}; ticks lost: {ticks}; "
+            f"{summary.get('discarded_bytes', '?')} bytes discarded, {summary.get('discarded_tail_bytes', '0')} of them the cut tail)")

@@ -14,37 +14,31 @@ A recorder killed mid-run (SIGKILL) leaves a file without its footer and index:
 :class:`McapSink` hands a whole chunk to the OS at least every ``flush_s`` of
 wall clock, so only that much is lost; :func:`read` reads such a file up to its
 last whole record, and :func:`scan` gives the records themselves (``ardoise
-repair`` rewrites them into a complete file).
+repair`` rewrites them into a complete file). A chunk damaged in the middle of
+a file (its data fails its CRC) is named in :attr:`Recording.damage` and
+skipped; the chunks after it are read (see :mod:`ardoise.recordings.mcapscan`).
 """
 
 from __future__ import annotations
 
 import json
-import struct
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import IO
 
-from mcap.exceptions import EndOfFile
-from mcap.opcode import Opcode
-from mcap.reader import make_reader
-from mcap.records import Channel, Header, Message, Metadata, Schema
-from mcap.stream_reader import StreamReader
-from mcap.writer import MCAP0_MAGIC, CompressionType, Writer
+from mcap.records import Channel, Message, Metadata
+from mcap.writer import CompressionType, Writer
 
 from ardoise.bus import codec
 from ardoise.bus.keys import Key
-from ardoise.errors import ArdoiseError, InvalidParameter
+from ardoise.errors import InvalidParameter
+from ardoise.recordings.mcapscan import Damage, RecordingError, Scan, recording_path, scan
 
 RUN_METADATA = "ardoise.run"
 SUMMARY_METADATA = "ardoise.summary"
 PROFILE = "ardoise"
-
-
-class RecordingError(ArdoiseError):
-    """A recording is missing, unreadable, or not an ardoise recording."""
 
 
 class McapSink:
@@ -170,7 +164,10 @@ class Recording:
     run: dict[str, str]
     summary: dict[str, str]
     records: list[Record]
-    complete: bool  # False when the file was cut (read with the stream reader)
+    complete: bool  # closed with its footer, every record intact
+    cut: bool = False  # the file was never closed (a killed recorder): read up to the cut
+    damage: tuple[Damage, ...] = ()  # records that did not read (a chunk failing its CRC), skipped
+    error: str = ""  # why the bytes after the last record read are not a record cut by a kill
 
     @property
     def launch(self) -> dict:
@@ -181,136 +178,23 @@ class Recording:
 
 
 def read(path: str | Path) -> Recording:
-    """Read a whole recording; a file cut mid-write is read up to the cut."""
-    p = Path(path)
-    if not p.exists():
-        raise RecordingError(f"{p}: no such recording (expected an .mcap file written by ardoise)")
-    try:
-        return _read_indexed(p)
-    except RecordingError:
-        raise
-    except Exception:
-        return _read_stream(p)
+    """Read a whole recording, record by record: a file cut mid-write up to the cut, a damaged chunk skipped and named.
 
-
-def _read_indexed(p: Path) -> Recording:
-    with open(p, "rb") as f:
-        reader = make_reader(f)
-        meta: dict[str, dict[str, str]] = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
-        records = [
-            Record(ch.topic, msg.log_time, bytes(msg.data), ch.metadata.get("deterministic") == "true")
-            for _schema, ch, msg in reader.iter_messages(log_time_order=False)
-        ]
-    if RUN_METADATA not in meta:
-        raise RecordingError(f"{p}: not an ardoise recording (no {RUN_METADATA} metadata)")
-    return Recording(p, meta[RUN_METADATA], meta.get(SUMMARY_METADATA, {}), records, True)
-
-
-def _read_stream(p: Path) -> Recording:
-    found = scan(p)
+    Raises :class:`RecordingError` for a missing file, a directory, a file that
+    is not MCAP and an MCAP file that is not an ardoise recording.
+    """
+    found = scan(path)
     meta = {rec.name: dict(rec.metadata) for rec in found.records if isinstance(rec, Metadata)}
     if RUN_METADATA not in meta:
-        raise RecordingError(f"{p}: not a readable ardoise recording (no {RUN_METADATA} metadata)")
-    channels: dict[int, Channel] = {}
-    records: list[Record] = []
-    for rec in found.records:
-        if isinstance(rec, Channel):
-            channels[rec.id] = rec
-        elif isinstance(rec, Message):
-            ch = channels[rec.channel_id]
-            records.append(Record(ch.topic, rec.log_time, bytes(rec.data), ch.metadata.get("deterministic") == "true"))
-    return Recording(p, meta[RUN_METADATA], meta.get(SUMMARY_METADATA, {}), records, False)
+        raise RecordingError(f"{found.path}: not an ardoise recording (expected {RUN_METADATA} metadata, got {sorted(meta) or 'none'})")
+    channels = {rec.id: rec for rec in found.records if isinstance(rec, Channel)}  # a channel may come after its messages: in the summary
+    records = [
+        Record(ch.topic, rec.log_time, bytes(rec.data), ch.metadata.get("deterministic") == "true")
+        for rec in found.records
+        if isinstance(rec, Message) and (ch := channels.get(rec.channel_id)) is not None  # its channel lost with a damaged chunk: unnamed
+    ]
+    return Recording(found.path, meta[RUN_METADATA], meta.get(SUMMARY_METADATA, {}), records, found.complete, not found.closed,
+                     tuple(found.damage), found.error)
 
 
-DataRecord = Header | Schema | Channel | Message | Metadata
-
-
-@dataclass
-class Scan:
-    """An MCAP file read record by record, up to its last whole record."""
-
-    path: Path
-    size: int  # [bytes] of the file
-    kept: int  # [bytes]: the prefix the records were read from; the rest is a cut record
-    complete: bool  # the file ends with its footer and magic (an indexed reader opens it)
-    records: list[DataRecord] = field(default_factory=list)  # in file order; a schema or channel once
-    error: str = ""  # why the reading stopped before ``kept``, when it did (e.g. a chunk that fails its CRC)
-
-    @property
-    def discarded(self) -> int:
-        """[bytes] of the cut tail that no whole record covers."""
-        return self.size - self.kept
-
-
-def scan(path: str | Path) -> Scan:
-    """The records of an MCAP file, whole or cut mid-write, in file order.
-
-    First the framing is walked (opcode, length) to find the longest prefix of
-    whole records, so that a record cut by a kill is never parsed into a short
-    payload; then mcap's stream reader reads that prefix, checking chunk CRCs.
-    Raises :class:`RecordingError` for a missing or non-MCAP file.
-    """
-    p = Path(path)
-    if not p.exists():
-        raise RecordingError(f"{p}: no such recording (expected an .mcap file written by ardoise)")
-    with open(p, "rb") as f:
-        size = f.seek(0, 2)
-        f.seek(0)
-        magic = f.read(len(MCAP0_MAGIC))
-        if magic != MCAP0_MAGIC:
-            raise RecordingError(f"{p}: not an MCAP file (expected the MCAP magic {MCAP0_MAGIC.hex(' ')}, got {magic[:8].hex(' ') or 'an empty file'})")
-        whole, complete = _whole_prefix(f, size)
-        f.seek(0)
-        prefix = _Prefix(f, whole)
-        out = Scan(p, size, len(MCAP0_MAGIC), complete)
-        ids: set[tuple[type, int]] = set()
-        try:
-            for rec in StreamReader(prefix, skip_magic=False, validate_crcs=True).records:
-                if isinstance(rec, (Schema, Channel)):
-                    if (type(rec), rec.id) in ids:
-                        continue  # repeated in the summary section
-                    ids.add((type(rec), rec.id))
-                if isinstance(rec, (Header, Schema, Channel, Message, Metadata)):
-                    out.records.append(rec)
-                out.kept = prefix.pos
-            out.kept = prefix.pos  # the footer and the closing magic
-        except EndOfFile:
-            if prefix.pos == whole:
-                out.kept = whole  # the end of the whole records: the rest is the cut one
-            else:
-                out.error = f"a record runs past its length at byte {prefix.pos}"
-        except Exception as exc:  # noqa: BLE001 - a damaged record: keep what came before it
-            out.error = f"{type(exc).__name__}: {exc}"
-        out.complete = complete and not out.error
-    return out
-
-
-def _whole_prefix(f: IO[bytes], size: int) -> tuple[int, bool]:
-    """[bytes] of the file made of whole records after the magic, and whether they end with the footer and magic."""
-    pos = len(MCAP0_MAGIC)
-    while pos + 9 <= size:
-        f.seek(pos)
-        opcode, length = struct.unpack("<BQ", f.read(9))
-        end = pos + 9 + length
-        if end > size:
-            break
-        pos = end
-        if opcode == Opcode.FOOTER:
-            f.seek(pos)
-            if f.read(len(MCAP0_MAGIC)) == MCAP0_MAGIC:
-                return pos + len(MCAP0_MAGIC), True
-            break
-    return pos, False
-
-
-class _Prefix:
-    """The first ``limit`` bytes of a file, as a stream: reading past them gives nothing."""
-
-    def __init__(self, f: IO[bytes], limit: int) -> None:
-        self._f, self._limit, self.pos = f, limit, 0
-
-    def read(self, n: int = -1) -> bytes:
-        left = self._limit - self.pos
-        data = self._f.read(left if n < 0 else min(n, left))
-        self.pos += len(data)
-        return data
+__all__ = ["Damage", "McapSink", "Record", "Recording", "RecordingError", "Scan", "read", "recording_path", "scan"]

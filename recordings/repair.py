@@ -1,12 +1,16 @@
-"""``ardoise repair``: a recording cut mid-write (a killed recorder) rewritten complete and indexed.
+"""``ardoise repair``: a recording cut mid-write (a killed recorder) or with damaged chunks, rewritten complete and indexed.
 
 ::
 
-    cut.mcap ──scan (whole records only)──▶ schemas, channels, metadata, messages ──Writer──▶ cut.repaired.mcap
-                                                                                  + ardoise.summary {recovered: "true", ...}
+    cut.mcap ──scan (intact records only)──▶ schemas, channels, metadata, messages ──Writer──▶ cut.repaired.mcap
+                                                                                    + ardoise.summary {recovered: "true", ...}
 
 The messages keep their file order, channels, times and sequence numbers; the
-bytes of the record the kill cut are discarded and counted.
+bytes of the record the kill cut are discarded and counted. A chunk damaged in
+the middle (its data fails its CRC, its header does not parse) is dropped, and
+every intact chunk after it kept; the summary names each dropped byte range,
+why, and the ticks it held (those between the last tick before it and the first
+after it).
 """
 
 from __future__ import annotations
@@ -20,7 +24,27 @@ from mcap.records import Channel, Header, Message, Metadata, Schema
 from mcap.writer import CompressionType, Writer
 
 from ardoise.bus import codec, keys
-from ardoise.recordings.mcapfile import PROFILE, RUN_METADATA, SUMMARY_METADATA, RecordingError, Scan, scan
+from ardoise.recordings.mcapfile import PROFILE, RUN_METADATA, SUMMARY_METADATA
+from ardoise.recordings.mcapscan import Damage, RecordingError, Scan, scan
+
+
+@dataclass(frozen=True)
+class Dropped:
+    """A damaged byte range of the source, left out of the repaired file, and the ticks it held."""
+
+    damage: Damage
+    first_tick: int  # the first tick lost: the one after the last tick before the damage
+    last_tick: int | None  # the last tick lost: the one before the first tick after it; None: unknown (none after it)
+
+    def ticks(self) -> str:
+        if self.last_tick is not None and self.last_tick < self.first_tick:
+            return "no tick lost"
+        return f"ticks {self.first_tick}..{'' if self.last_tick is None else self.last_tick} lost"
+
+    def to_json(self) -> dict:
+        d = self.damage
+        lost = [] if self.last_tick is not None and self.last_tick < self.first_tick else [self.first_tick, self.last_tick]
+        return {"record": d.record, "start": d.start, "end": d.end, "bytes": d.size, "reason": d.reason, "ticks_lost": lost}
 
 
 @dataclass(frozen=True)
@@ -33,22 +57,34 @@ class RepairReport:
     counts: dict[str, int]  # messages per topic
     ticks: int  # tick messages recovered
     last_tick: int  # the last tick recovered, -1 when none
-    kept_bytes: int  # [bytes] of the source read as whole records
-    discarded_bytes: int  # [bytes] of the cut tail
-    was_complete: bool  # the source was closed already (repaired with force)
-    error: str  # why reading stopped before the cut, when a whole record was damaged
+    kept_bytes: int  # [bytes] of the source read as intact records
+    discarded_bytes: int  # [bytes] of the cut tail and of the damaged records
+    was_complete: bool  # the source was closed and intact already (repaired with force)
+    error: str  # why the tail is not a record cut by a kill, when it is not
+    dropped: tuple[Dropped, ...] = ()  # the damaged records left out, in file order
+    orphaned: int = 0  # intact messages left out: their channel was defined in a dropped chunk only
 
     def lines(self) -> list[str]:
+        total = self.kept_bytes + self.discarded_bytes
+        if self.dropped:
+            damaged = sum(d.damage.size for d in self.dropped)
+            discarded = (f"discarded  {self.discarded_bytes} bytes: {damaged} of {len(self.dropped)} damaged record(s), "
+                         f"{self.discarded_bytes - damaged} of the cut tail (kept {self.kept_bytes} of {total})")
+        else:
+            discarded = f"discarded  {self.discarded_bytes} bytes of the cut tail (kept {self.kept_bytes} of {total})"
         out = [
             f"repaired   {self.source} -> {self.output}",
             f"ticks      {self.ticks} recovered" + (f", the last {self.last_tick}" if self.last_tick >= 0 else ""),
             f"messages   {self.messages} on {len(self.counts)} channels",
-            f"discarded  {self.discarded_bytes} bytes of the cut tail (kept {self.kept_bytes} of {self.kept_bytes + self.discarded_bytes})",
+            discarded,
         ]
+        out += [f"dropped    {d.damage.describe()}: {d.ticks()}" for d in self.dropped]
+        if self.orphaned:
+            out.append(f"orphaned   {self.orphaned} messages left out: their channel was defined in a dropped chunk only")
         if self.was_complete:
             out.append("note       the source was complete already (--force)")
         if self.error:
-            out.append(f"stopped    at a damaged record: {self.error}")
+            out.append(f"damaged    {self.error}")
         return out
 
 
@@ -58,11 +94,11 @@ def default_output(src: Path) -> Path:
 
 
 def repair(src: str | Path, dst: str | Path | None = None, force: bool = False) -> RepairReport:
-    """Rewrite the cut recording ``src`` into ``dst`` (default :func:`default_output`): complete and indexed.
+    """Rewrite the cut or damaged recording ``src`` into ``dst`` (default :func:`default_output`): complete and indexed.
 
-    Raises :class:`RecordingError` for a missing file, a file that is not MCAP,
-    an MCAP file that is not an ardoise recording, a file that is complete
-    already (unless ``force``), and a ``dst`` that is ``src``.
+    Raises :class:`RecordingError` for a missing file or a directory, a file that
+    is not MCAP, an MCAP file that is not an ardoise recording, a file that is
+    complete and intact already (unless ``force``), and a ``dst`` that is ``src``.
     """
     src = Path(src)
     out = Path(dst) if dst is not None else default_output(src)
@@ -79,7 +115,7 @@ def repair(src: str | Path, dst: str | Path | None = None, force: bool = False) 
 
     part = out.with_name(out.name + ".part")
     try:
-        counts, ticks, last_tick = _rewrite(found, part)
+        done = _rewrite(found, part)
         os.replace(part, out)
     except OSError as exc:
         part.unlink(missing_ok=True)
@@ -87,37 +123,56 @@ def repair(src: str | Path, dst: str | Path | None = None, force: bool = False) 
     except BaseException:
         part.unlink(missing_ok=True)
         raise
-    return RepairReport(src, out, sum(counts.values()), counts, ticks, last_tick, found.kept, found.discarded, found.complete, found.error)
+    return RepairReport(src, out, sum(done.counts.values()), done.counts, done.ticks, done.last_tick, found.kept, found.discarded,
+                        found.complete, found.error, done.dropped, done.orphaned)
 
 
-def _rewrite(found: Scan, part: Path) -> tuple[dict[str, int], int, int]:
-    """Write the records of ``found`` into ``part``, with the recovered summary; (counts per topic, ticks, last tick)."""
+@dataclass(frozen=True)
+class _Rewritten:
+    counts: dict[str, int]  # messages per topic
+    ticks: int
+    last_tick: int
+    dropped: tuple[Dropped, ...]
+    orphaned: int
+
+
+def _rewrite(found: Scan, part: Path) -> _Rewritten:
+    """Write the records of ``found`` into ``part``, with the recovered summary."""
     header = next((r for r in found.records if isinstance(r, Header)), None)
+    schemas = {r.id: r for r in found.records if isinstance(r, Schema)}
+    sources = {r.id: r for r in found.records if isinstance(r, Channel)}  # a channel may come after its messages (the summary's copy)
     counts: dict[str, int] = {}
-    ticks, last_tick = 0, -1
+    ticks, last_tick, orphaned = 0, -1, 0
+    tick_at: list[tuple[int, int]] = []  # (index in found.records, tick) of each tick message
     summary: dict[str, str] = {"complete": "false"}
     with open(part, "wb") as f:
         w = Writer(f, chunk_size=1024 * 1024, compression=CompressionType.ZSTD)
         w.start(profile=header.profile if header else PROFILE, library=header.library if header else "ardoise")
-        schema_ids: dict[int, int] = {0: 0}
-        channels: dict[int, tuple[int, Channel]] = {}
-        for r in found.records:
-            if isinstance(r, Schema):
-                schema_ids[r.id] = w.register_schema(r.name, r.encoding, r.data)
-            elif isinstance(r, Channel):
-                channels[r.id] = (w.register_channel(r.topic, r.message_encoding, schema_ids[r.schema_id], dict(r.metadata)), r)
-            elif isinstance(r, Message):
-                cid, ch = channels[r.channel_id]
-                w.add_message(cid, log_time=r.log_time, data=r.data, publish_time=r.publish_time, sequence=r.sequence)
+        schema_ids = {0: 0} | {sid: w.register_schema(x.name, x.encoding, x.data) for sid, x in sorted(schemas.items())}
+        channels = {  # every channel, in the order of its id, before any message: a repaired file numbers them as the source did
+            cid: w.register_channel(ch.topic, ch.message_encoding, schema_ids[ch.schema_id], dict(ch.metadata))
+            for cid, ch in sorted(sources.items())
+            if ch.schema_id in schema_ids
+        }
+        for i, r in enumerate(found.records):
+            if isinstance(r, Message):
+                if r.channel_id not in channels:
+                    orphaned += 1  # its channel (or its schema) was defined in a dropped chunk only
+                    continue
+                ch = sources[r.channel_id]
+                w.add_message(channels[r.channel_id], log_time=r.log_time, data=r.data, publish_time=r.publish_time, sequence=r.sequence)
                 counts[ch.topic] = counts.get(ch.topic, 0) + 1
                 if ch.topic == keys.TICK.topic:
                     ticks += 1
-                    last_tick = max(last_tick, codec.decode(keys.TICK, bytes(r.data), "recording").tick)
+                    tick = codec.decode(keys.TICK, bytes(r.data), "recording").tick
+                    last_tick = max(last_tick, tick)
+                    tick_at.append((i, tick))
             elif isinstance(r, Metadata):
                 if r.name == SUMMARY_METADATA:
                     summary.update(r.metadata)  # cut after the recorder's own summary: keep its findings
                 else:
                     w.add_metadata(r.name, dict(r.metadata))
+        dropped = tuple(_dropped(d, tick_at, summary.get("stop_tick")) for d in found.damage)
         summary.update(
             recovered="true",
             recovered_from=str(found.path),
@@ -127,7 +182,24 @@ def _rewrite(found: Scan, part: Path) -> tuple[dict[str, int], int, int]:
             last_tick=str(last_tick),
             discarded_bytes=str(found.discarded),
         )
+        if dropped or orphaned:
+            summary.update(
+                complete="false",  # ticks are missing, whatever the recorder said
+                discarded_tail_bytes=str(found.cut),
+                discarded_chunks=json.dumps([d.to_json() for d in dropped]),
+                ticks_lost=json.dumps([d.to_json()["ticks_lost"] for d in dropped if d.to_json()["ticks_lost"]]),
+                orphaned_messages=str(orphaned),
+            )
         summary.setdefault("stop_tick", str(last_tick))
         w.add_metadata(SUMMARY_METADATA, summary)
         w.finish()
-    return counts, ticks, last_tick
+    return _Rewritten(counts, ticks, last_tick, dropped, orphaned)
+
+
+def _dropped(d: Damage, tick_at: list[tuple[int, int]], stop_tick: str | None) -> Dropped:
+    """The ticks ``d`` held: after the last tick read before it, before the first read after it (or up to the stop tick)."""
+    before = max((t for i, t in tick_at if i < d.at), default=-1)
+    after = min((t for i, t in tick_at if i >= d.at), default=None)
+    if after is not None:
+        return Dropped(d, before + 1, after - 1)
+    return Dropped(d, before + 1, int(stop_tick) if stop_tick is not None and stop_tick.lstrip("-").isdigit() else None)
