@@ -65,10 +65,10 @@ def _launch(folder: Path, hosts: TwoHosts | None, n: int, ticks: int, split: boo
 
 
 def _ticks_per_s(log: str) -> float:
-    m = re.search(r"OUTCOME (\{.*\})", log)
+    m = re.search(r"wall time +[\d.]+ s \(run loop, ([\d.]+) ticks/s\)", log)  # the outcome `ardoise launch` prints
     if not m:
         raise RuntimeError("the run printed no outcome:\n" + log[-3000:])
-    return float(json.loads(m.group(1))["ticks_per_s"])
+    return float(m.group(1))
 
 
 def one_run(hosts: TwoHosts, folder: Path, n: int, ticks: int, shape: str) -> float:

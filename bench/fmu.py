@@ -123,9 +123,9 @@ def time_runs(fmu: Path, ticks: int, folder: Path, repeat: int = 3) -> dict[str,
             path = folder / f"{label}.yaml"
             path.write_text(text)
             result = launcher.run(launchfile.load(path), folder / "runs", quiet=True)
-            if result.code != 0 or not result.outcome:
+            if result.code != 0 or result.outcome is None or result.loop_s is None:
                 raise SystemExit(f"the {label}-FMU run failed ({result.code}): {result.failures}")
-            per_tick[label].append(result.outcome["wall_s"] / result.outcome["ticks"] * 1e6)
+            per_tick[label].append(result.loop_s / result.outcome.ticks * 1e6)
     return {label: statistics.median(xs) for label, xs in per_tick.items()}
 
 

@@ -7,8 +7,8 @@ is kept), the leader's start drawn for the seed within the scene's
 table says so in its ``starts`` column). It reports
 
 * the success rate (the goal reached) and, over the successful runs, the median and
-  p90 wall time of the run loop, from the first tick to the goal (the sim's
-  ``OUTCOME wall_s``), and the median ticks;
+  p90 wall time of the run loop, from the first tick to the goal (the launcher's
+  ``LaunchResult.loop_s``), and the median ticks;
 * process start-up apart: the launcher's wall time minus the run loop's (so it also
   holds the stop of the processes at the end);
 * each agent's compute per tick: its ``step`` timed in this process on the very
@@ -133,28 +133,28 @@ def variant(launch: launchfile.Launch, operator: bool, seed: int, max_ticks: int
 def run_once(launch: launchfile.Launch, out: Path, seed: int) -> tuple[RunFigures, Path]:
     rec = out / f"{launch.run_id}.mcap"
     result = launcher.run(launch, out, recording=rec, quiet=True)
-    o = result.outcome or {}
-    loop = o.get("wall_s")
+    o = result.outcome  # bus.messages.Outcome, or None
+    loop = result.loop_s
     scene = None
     if rec.exists():
         payloads = read(rec).topic(keys.SCENE.name)
         scene = codec.decode(keys.SCENE, payloads[0].payload, "recording") if payloads else None
     start = list(next(b.pose.position for b in scene.bodies if b.name == scene.leader)) if scene else []
     failure = ""
-    if result.code != 0 or not o:
-        failure = f"exit {result.code}: {'; '.join(result.failures) or o.get('aborted') or 'no outcome'}"
-    elif not o.get("reached"):
-        failure = f"not reached in {o.get('ticks')} ticks, {o.get('final_distance_m')} m from the goal"
+    if result.code != 0 or o is None:
+        failure = f"exit {result.code}: {'; '.join(result.failures) or result.reason or 'no outcome'}"
+    elif not o.reached:
+        failure = f"not reached in {o.ticks} ticks, {o.final_distance_m} m from the goal"
     figures = RunFigures(
         seed=seed,
         code=result.code,
-        reached=bool(o.get("reached")) and result.code == 0,
-        ticks=o.get("ticks"),
+        reached=o is not None and o.reached and result.code == 0,
+        ticks=o.ticks if o is not None else None,
         loop_s=loop,
         total_s=round(result.wall_s, 3),
         startup_s=round(result.wall_s - loop, 3) if loop is not None else None,
-        final_distance_m=o.get("final_distance_m"),
-        max_penetration_m=o.get("max_penetration_m"),
+        final_distance_m=o.final_distance_m if o is not None else None,
+        max_penetration_m=o.max_penetration_m if o is not None else None,
         start=[round(c, 6) for c in start],
         failure=failure,
     )

@@ -43,12 +43,12 @@ def one_run(scenario: str, ticks: int, view: bool, out: Path) -> tuple[float, st
     spec = msgspec.structs.replace(launch.spec, mode="lockstep", max_ticks=ticks, stop_on_goal=False, record=msgspec.structs.replace(launch.spec.record, enabled=False))
     launch = msgspec.structs.replace(launch, spec=spec)
     result = launcher.run(launch, out, quiet=True, view=view)
-    if result.code != 0 or not result.outcome:
+    if result.code != 0 or result.ticks_per_s is None:
         raise RuntimeError(f"{scenario} (view={view}) failed: {result.failures}\n" + "\n".join(f"[{n}] {text}" for n, text in result.lines[-20:]))
     summary = next((text for n, text in reversed(result.lines) if n == "view" and text.startswith("view:")), "")
     if view and not summary:
         raise RuntimeError(f"{scenario}: the view did not report\n" + "\n".join(f"[{n}] {text}" for n, text in result.lines[-20:]))
-    return float(result.outcome["ticks_per_s"]), summary
+    return result.ticks_per_s, summary
 
 
 def measure(ticks: int = 20000, repeat: int = 3, scenario: str = "trap", out: Path | None = None) -> dict:

@@ -4,7 +4,10 @@ Each child gets ``PR_SET_PDEATHSIG`` (SIGKILL) so that even a launcher killed
 with SIGKILL leaves nothing behind. Stopping sends SIGINT, then SIGTERM, then
 SIGKILL, each after a grace period. A child that exits with an error is
 restarted per its policy (``never``, ``on-failure``, ``always``) with
-exponential back-off, up to ``max_restarts``.
+exponential back-off, up to ``max_restarts``. One that fails for good once the run is on
+is named at once (``lost``) and handed to ``on_lost``: the launcher asks the master to end
+the run (``keys.RUN_STOP``), and stops the sim itself if the run has not ended
+``stop_grace_s`` later.
 """
 
 from __future__ import annotations
@@ -39,11 +42,18 @@ class Child:
     max_restarts: int = 3
     env: dict[str, str] = field(default_factory=dict)
     essential: bool = False  # the group ends when an essential child exits
+    role: str = ""  # agent, device, recorder, view, sim: how its loss is named
     popen: subprocess.Popen | None = None
     restarts: int = 0
     returncode: int | None = None
     next_start: float = 0.0
     tail: deque = field(default_factory=lambda: deque(maxlen=50))
+    drained: threading.Event = field(default_factory=threading.Event)  # its output has been read to the end
+
+    def last_lines(self, n: int = 5, wait_s: float = 1.0) -> str:
+        """Its last ``n`` lines of output (stdout and stderr), once read to the end (at most ``wait_s``)."""
+        self.drained.wait(wait_s)
+        return " | ".join(list(self.tail)[-n:])
 
 
 def describe_exit(code: int) -> str:
@@ -55,8 +65,26 @@ def describe_exit(code: int) -> str:
     return f"exit code {code}"
 
 
+def exit_status(code: int | None) -> int:
+    """A child's return code as an exit status: a signal N (Popen's -N) is 128 + N, as a
+    shell reports it (``sys.exit(-9)`` would exit 247); None (no status) is 1."""
+    if code is None:
+        return 1
+    return 128 - code if code < 0 else code
+
+
+def lost_reason(child: Child, code: int) -> str:
+    """How a child that ended for good mid-run is named (the run's stop reason)."""
+    how = describe_exit(code)
+    if child.role == "recorder":
+        return f"recorder lost ({how})"
+    who = f"{child.role} {child.name!r}" if child.role in ("agent", "device") else child.name
+    after = f" after {child.restarts} restart{'s' if child.restarts != 1 else ''}" if child.restarts else ""
+    return f"{who} died ({how}){after} and will not be restarted"
+
+
 class Group:
-    def __init__(self, children: list[Child], out: Callable[[str], None] | None = None, backoff_s: float = 0.2) -> None:
+    def __init__(self, children: list[Child], out: Callable[[str], None] | None = None, backoff_s: float = 0.2, stop_grace_s: float = 5.0) -> None:
         self.children = {c.name: c for c in children}
         self._out = out or (lambda line: print(line, flush=True))
         self._backoff_s = backoff_s
@@ -66,14 +94,22 @@ class Group:
         self.failures: list[str] = []
         self.started = threading.Event()  # set once every child is alive: the run is on
         self.aborted = False  # a child failed before the run started
-        self.lines: list[tuple[str, str]] = []
+        self.lines: list[tuple[str, str]] = []  # (child, line); ("launch", line) for the launcher's own
         self.on_line: Callable[[str, str], None] | None = None
         self.started_pids: dict[str, int] = {}  # name -> pid, as started (they are gone once the group has stopped)
+        self.lost: list[str] = []  # children that failed for good once the run was on, as named (lost_reason)
+        self.on_lost: Callable[[Child, str], None] | None = None  # called (supervising thread) for each of them
+        self.stop_grace_s = stop_grace_s  # after the first loss: how long the sim has to end the run itself
+        self._lost_at: float | None = None
+        self._sim_stopped = False
+        self._ended = False  # an essential child has exited: the others end with the run
 
     def say(self, text: str) -> None:
+        with self._lock:
+            self.lines.append(("launch", text))  # the launcher's own lines, among its children's
         self._out(f"[launch] {text}")
 
-    def _pump(self, child: Child, stream) -> None:
+    def _pump(self, child: Child, stream, drained: threading.Event) -> None:
         for raw in iter(stream.readline, b""):
             line = raw.decode("utf-8", "replace").rstrip("\n")
             child.tail.append(line)
@@ -83,6 +119,7 @@ class Group:
                 self.on_line(child.name, line)
             self._out(f"[{child.name}] {line}")
         stream.close()
+        drained.set()
         self._wake.set()
 
     def _spawn(self, child: Child) -> None:
@@ -94,7 +131,8 @@ class Group:
             env=env, preexec_fn=_die_with_parent,
         )
         child.returncode = None
-        threading.Thread(target=self._pump, args=(child, child.popen.stdout), daemon=True).start()
+        child.drained = threading.Event()
+        threading.Thread(target=self._pump, args=(child, child.popen.stdout, child.drained), daemon=True).start()
 
     def start_one(self, child: Child) -> None:
         self._spawn(child)
@@ -139,12 +177,39 @@ class Group:
             if failed:
                 self.failures.append(f"{child.name}: {describe_exit(code)}")
                 if not self.started.is_set() and not self._stopping:
-                    self.say(f"{child.name} failed before the run started: stopping the group")
+                    last = child.last_lines()
+                    self.say(f"{child.name} failed before the run started ({describe_exit(code)}): stopping the group" + (f"; its last lines: {last}" if last else ""))
                     self.aborted = True
                     essential_done = True
+                elif not (self._stopping or self._ended or child.essential) and child.role != "view":  # the view holds no barrier
+                    self._lose(child, code, now)
             if child.essential:
                 essential_done = True
+                self._ended = True
         return essential_done
+
+    def _lose(self, child: Child, code: int, now: float) -> None:
+        why = lost_reason(child, code)
+        self.lost.append(why)
+        self.say(f"{why}: ending the run")
+        if self._lost_at is None:
+            self._lost_at = now
+        if self.on_lost is not None:
+            try:
+                self.on_lost(child, why)
+            except Exception as exc:  # noqa: BLE001 - the bus may be closing: the grace period still applies
+                self.say(f"could not ask the sim to end the run: {type(exc).__name__}: {exc}")
+
+    def _stop_sim_if_late(self) -> None:
+        """A child was lost and the sim has not ended the run within the grace period: SIGINT it
+        (it ends the run at the next tick boundary, the others end with it at the stop tick)."""
+        if self._lost_at is None or self._sim_stopped or time.monotonic() - self._lost_at < self.stop_grace_s:
+            return
+        sim = self.children.get("sim")
+        self._sim_stopped = True
+        if sim is not None and sim.popen is not None:
+            self.say(f"the sim did not end the run within {self.stop_grace_s:g} s of the stop request: stopping it")
+            self._signal_all(signal.SIGINT, ["sim"])
 
     def running(self) -> list[str]:
         return [n for n, c in self.children.items() if c.popen is not None or c.next_start]
@@ -158,6 +223,7 @@ class Group:
                 break
             if not self.running():
                 break
+            self._stop_sim_if_late()
             self._wake.wait(0.05)
             self._wake.clear()
         if stop_requested.is_set() or self.aborted:

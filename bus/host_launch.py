@@ -12,6 +12,7 @@ outcome is published and they linger, or on Ctrl-C.
 
 from __future__ import annotations
 
+import os
 import tempfile
 import threading
 import time
@@ -22,7 +23,7 @@ import msgspec
 from ardoise.bus import hosts as hosts_mod
 from ardoise.bus import keys
 from ardoise.bus import launch as launchfile
-from ardoise.bus import security
+from ardoise.bus import seal, security
 from ardoise.bus.blackboard import Bus
 from ardoise.bus.group import Group
 from ardoise.bus.session import BusConfig, open_session
@@ -83,8 +84,20 @@ def _discover(conf: BusConfig, name: str, host: str, primary: str, deadline_s: f
     raise ArdoiseError(f"host {host}: no run of {name!r} announced by host {primary} at {where} within {deadline_s:g} s ({last_error}); start its launcher, or give --run-id")
 
 
+def _run_key(launch: launchfile.Launch) -> str | None:
+    """The key that seals the run's writes (``bus/seal.py``), the same on every host:
+    ``ARDOISE_RUN_KEY`` when the user gives one, else, secured, derived from the users file
+    every host holds and the run id; an unsecured run without one is unsealed (a trusted network)."""
+    given = os.environ.get(seal.ENV)
+    if given:
+        return given
+    if hosts_mod.security_of(launch.spec) is not None:
+        return seal.derived_key(security.Secrets.load(launch).folder / security.USERS, launch.run_id)
+    return None
+
+
 def run(launch: launchfile.Launch, host: str | None, out_dir: Path, recording: Path | None, quiet: bool, stop_event: threading.Event | None, view: bool, run_id: str | None):  # type: ignore[no-untyped-def]
-    from ardoise.bus.launcher import LaunchResult, catch_outcome, children_of, supervise
+    from ardoise.bus.launcher import RunWatch, ask_stop, children_of, result_of, supervise
 
     spec = launch.spec
     hosts = hosts_mod.hosts_of(spec)
@@ -115,39 +128,32 @@ def run(launch: launchfile.Launch, host: str | None, out_dir: Path, recording: P
     out = (lambda line: lines.append(line)) if quiet else None
     stop = stop_event or threading.Event()
     t0 = time.monotonic()
+    run_key = _run_key(launch)
     kids = children_of(
         launch, launch_json, [], recording, view=run_dir / "view.rrd" if (view and primary) else None,
         bus_of=lambda name: plan.child_configs[name].to_args() if name in plan.child_configs else [], only=set(plan.local),
+        run_key=run_key,
     )
     group = Group(kids, out=out)
     group.say(f"host {host}: router on {', '.join(plan.router.listen)}" + (f", linked to {', '.join(plan.router.connect)}" if plan.router.connect else "") + f"; run {launch.run_id}; here: {', '.join(plan.local) or 'nothing'}")
-    ended = threading.Event()
-    with Bus(plan.router, launch.run_id, launcher_name(host)) as bus:
+    with Bus(plan.router, launch.run_id, launcher_name(host), seal=seal.Seal(seal.parse_key(run_key) if run_key else None)) as bus:
         bus.declare_alive()  # the run's announcement (another host finds the run id through it)
-        outcome = catch_outcome(group)
+        watch = RunWatch(bus)  # before any process here starts (the sim too, on its host)
+        ended = watch.ended
+        group.on_lost = ask_stop(bus)  # written by launcher-<host>: see keys.RUN_STOP
         finished = threading.Event()
         if not plan.local:
             group.say(f"host {host}: no process placed here")
         else:
             if not primary:  # the run ended: this host's processes stop at the stop tick, or are stopped
-                bus.subscribe(keys.OUTCOME, lambda *_: ended.set())
-
                 def linger() -> None:
                     if ended.wait() and not finished.wait(10.0):
                         stop.set()
 
                 threading.Thread(target=linger, daemon=True).start()
             supervise(group, bus, stop, finished, f" of host {host}")
+        sim = group.children.get("sim")
+        if sim is not None:
+            watch.wait_end(sim.returncode, stop.is_set() or bool(group.lost))
     hosts_mod.socket_path(launch.run_id, host).unlink(missing_ok=True)
-    sim = group.children.get("sim")
-    if sim is not None:
-        code = sim.returncode if sim.returncode is not None else 1
-    else:
-        code = 0
-    if code == 0 and group.failures:
-        code = 1
-    if stop.is_set() and code == 0 and not ended.is_set():
-        code = 130
-    for f in group.failures:
-        group.say(f"failed: {f}")
-    return LaunchResult(code, outcome or None, recording, list(group.failures), time.monotonic() - t0, list(group.lines), group.started_pids)
+    return result_of(group, watch, stop, recording, t0, ended=ended.is_set() and not primary)  # another host's share ends with the run

@@ -5,11 +5,29 @@ port, or on the launch file's ``bus.listen``); every child connects to it and
 gossip meshes them. It starts the recorder, the agents, the devices and the
 sim as separate OS processes, reports when they are all alive (liveliness, no
 sleeps), prefixes their logs, and when the sim ends, stops the rest.
+
+The run's outcome reaches the launcher on its own bus session (``keys.OUTCOME``,
+written by the sim: :class:`RunWatch`), never through a process's output. A process
+that dies for good once the run is on (an agent or device with ``restart: never`` or
+out of restarts, the recorder) is named at once, and the launcher asks the master to
+end the run (``keys.RUN_STOP``) rather than let the barrier wait out the stall timeout.
+
+Exit codes of ``ardoise launch`` / ``ardoise run`` (``LaunchResult.code``):
+
+====  =====================================================================
+0     the run went to its end (goal reached or not, see ``reached``)
+1     the run went to its end but a process failed (named in the failures)
+2     usage or input error: a bad launch file or scene, processes not alive at the start
+3     the run was aborted before its end, the reason printed: a process lost
+      (died, not restarted), the recorder lost, a stall past ``stall_timeout_s``, an FMU failure
+4     ``--require-goal`` and the goal was not reached
+130   interrupted (Ctrl-C, SIGTERM)
+128+N the sim was killed by signal N (e.g. 137: SIGKILL), never a wrapped negative code
+====  =====================================================================
 """
 
 from __future__ import annotations
 
-import json
 import os
 import signal
 import socket
@@ -19,22 +37,140 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ardoise.bus import keys
 from ardoise.bus import launch as launchfile
+from ardoise.bus import messages as m
+from ardoise.bus import seal
 from ardoise.bus.blackboard import Bus
-from ardoise.bus.group import Child, Group, python_argv
+from ardoise.bus.group import Child, Group, describe_exit, exit_status, python_argv
 from ardoise.bus.session import BusConfig, free_port
 from ardoise.errors import ArdoiseError
+
+
+EXIT_FAILED = 1
+EXIT_INPUT = 2
+EXIT_ABORTED = 3  # also the sim's own exit code for a run it aborted (sim/process.py)
+EXIT_NO_GOAL = 4
+EXIT_INTERRUPTED = 130
+SIM = "sim"  # the only writer whose outcome the launcher believes
+STOP_LEVEL = "STOP"  # the level of the sim's diag/log/sim line that says why it ended its run early
+ALIVE_S = 60.0
+END_WAIT_S = 2.0  # after the sim has exited: the longest wait for its last messages still in flight
 
 
 @dataclass
 class LaunchResult:
     code: int
-    outcome: dict | None
+    outcome: m.Outcome | None  # the sim's run/outcome, as the launcher received it; None: the run did not end
     recording: Path | None
     failures: list[str] = field(default_factory=list)
-    wall_s: float = 0.0
+    wall_s: float = 0.0  # the launcher's wall time, process start-up and stop included
     lines: list[tuple[str, str]] = field(default_factory=list)
     pids: dict[str, int] = field(default_factory=dict)
+    reason: str = ""  # why the run ended before its end ("": it did not), for people
+    loop_s: float | None = None  # the run loop: tick 0 to the outcome, as seen on the launcher's bus [s]
+
+    @property
+    def ticks_per_s(self) -> float | None:
+        if self.outcome is None or not self.loop_s:
+            return None
+        return self.outcome.ticks / self.loop_s
+
+
+class RunWatch:
+    """What the launcher learns of the run on its own bus session, from the sim only (the
+    writer as the bus authenticates it): the outcome (``keys.OUTCOME``), why the sim ended
+    the run early (its ``diag/log/sim`` line of level ``STOP``), and the run loop's wall time
+    (the first tick seen to the outcome seen). Made before the sim can start its run."""
+
+    def __init__(self, bus: Bus) -> None:
+        self.outcome: m.Outcome | None = None
+        self.reason = ""
+        self._first_tick: float | None = None
+        self._outcome_at: float | None = None
+        self._cond = threading.Condition()
+        self.ended = threading.Event()  # the sim's outcome is in: the run has ended
+        self._tick_sub = None
+        bus.subscribe(keys.OUTCOME, self._on_outcome)
+        bus.subscribe(keys.LOG(SIM), self._on_log)
+        self._tick_sub = bus.subscription(keys.TICK.expr(bus.run), self._on_tick)  # the first one only
+
+    def _on_outcome(self, _key: keys.Key, msg: m.Outcome, writer: str) -> None:
+        if writer != SIM:
+            return
+        with self._cond:
+            if self.outcome is None:
+                self.outcome, self._outcome_at = msg, time.monotonic()
+            self._cond.notify_all()
+        self.ended.set()
+
+    def _on_log(self, _key: keys.Key, msg: m.LogLine, writer: str) -> None:
+        if writer != SIM or msg.level != STOP_LEVEL:
+            return
+        with self._cond:
+            self.reason = msg.text
+            self._cond.notify_all()
+
+    def _on_tick(self, _sample: object) -> None:
+        with self._cond:
+            if self._first_tick is not None:
+                return
+            self._first_tick = time.monotonic()
+        threading.Thread(target=self._drop_tick_subscription, daemon=True).start()  # not from zenoh's callback
+
+    def _drop_tick_subscription(self) -> None:
+        try:
+            if self._tick_sub is not None:
+                self._tick_sub.undeclare()
+        except Exception:  # noqa: BLE001 - the session closed first: gone with it
+            pass
+
+    @property
+    def loop_s(self) -> float | None:
+        with self._cond:
+            if self._first_tick is None or self._outcome_at is None:
+                return None
+            return round(self._outcome_at - self._first_tick, 3)
+
+    def wait_end(self, code: int | None, signalled: bool, timeout_s: float = END_WAIT_S) -> None:
+        """Once the sim has exited: wait, at most ``timeout_s``, for what it put on the bus just
+        before and may still be in flight: the outcome when it ended its run (exit 0 or 3), its
+        stop line when it ended it early (exit 3, or 0 after a signal)."""
+        want_outcome = code in (0, EXIT_ABORTED)
+        want_reason = code == EXIT_ABORTED or (code == 0 and signalled)
+        end = time.monotonic() + timeout_s
+        with self._cond:
+            while (want_outcome and self.outcome is None) or (want_reason and not self.reason):
+                left = end - time.monotonic()
+                if left <= 0:
+                    break
+                self._cond.wait(left)
+
+
+def ask_stop(bus: Bus) -> Callable[[Child, str], None]:
+    """The group's ``on_lost``: ask the master to end the run, naming the lost process."""
+    return lambda _child, why: bus.put(keys.RUN_STOP, m.RunStop(tick=-1, reason=why))
+
+
+def result_of(group: Group, watch: RunWatch | None, stop: threading.Event, recording: Path | None, t0: float, ended: bool = False) -> LaunchResult:
+    """The run's result: its exit code (the module's table), reason, outcome and failures."""
+    sim = group.children.get("sim")
+    code = exit_status(sim.returncode) if sim is not None else 0
+    if group.lost and sim is not None and code == 0:
+        code = EXIT_ABORTED  # the sim ended the run as asked (or was stopped): aborted all the same
+    if code == 0 and group.failures:
+        code = EXIT_FAILED
+    if stop.is_set() and code == 0 and not ended:
+        code = EXIT_INTERRUPTED
+    reason = group.lost[0] if group.lost else (watch.reason if watch is not None else "")
+    if not reason and sim is not None and sim.returncode is not None and sim.returncode < 0:
+        reason = f"the sim died ({describe_exit(sim.returncode)})"
+    for f in group.failures:
+        group.say(f"failed: {f}")
+    if reason:
+        group.say(f"the run ended early: {reason}")
+    outcome = watch.outcome if watch is not None else None
+    return LaunchResult(code, outcome, recording, list(group.failures), time.monotonic() - t0, list(group.lines), group.started_pids, reason, watch.loop_s if watch is not None else None)
 
 
 def _bus_configs(launch: launchfile.Launch) -> tuple[BusConfig, BusConfig, str | None]:
@@ -68,18 +204,6 @@ def wait_listening(endpoint: str, deadline_s: float, alive: Callable[[], bool]) 
     return False
 
 
-def catch_outcome(group: Group) -> dict:
-    """The run's outcome, filled in when the sim prints it (``OUTCOME {json}``)."""
-    outcome: dict = {}
-
-    def on_line(name: str, line: str) -> None:
-        if name == "sim" and line.startswith("OUTCOME "):
-            outcome.update(json.loads(line[len("OUTCOME ") :]))
-
-    group.on_line = on_line
-    return outcome
-
-
 def supervise(group: Group, bus: Bus, stop: threading.Event, finished: threading.Event, what: str = "") -> None:
     """Start the group's processes, say when they are all alive (liveliness, no sleeps), and
     supervise them until the group ends or ``stop`` is set (Ctrl-C, SIGTERM); ``finished`` is
@@ -94,12 +218,22 @@ def supervise(group: Group, bus: Bus, stop: threading.Event, finished: threading
         names = list(group.children)
 
         def report_alive() -> None:
-            missing = bus.wait_alive(names, 60.0, cancel=finished)
-            if missing:
-                group.say(f"not alive after 60 s: {', '.join(sorted(missing))}")
-            else:
+            missing = bus.wait_alive(names, ALIVE_S, cancel=finished)
+            if not missing:
                 group.started.set()
                 group.say(f"all {len(names)} processes{what} alive")
+                return
+            if finished.is_set():
+                return  # the group ended first, and said why
+            exited = sorted(n for n in missing if group.children[n].popen is None)
+            waiting = sorted(set(missing) - set(exited))
+            if waiting:
+                group.say(f"not alive after {ALIVE_S:g} s: {', '.join(waiting)}")
+            for n in exited:
+                c = group.children[n]
+                how = describe_exit(c.returncode) if c.returncode is not None else "not running"
+                last = c.last_lines()
+                group.say(f"{n} exited ({how}) before it was alive" + (f"; its last lines: {last}" if last else ""))
 
         threading.Thread(target=report_alive, daemon=True).start()
         group.wait(stop)
@@ -119,9 +253,11 @@ def children_of(
     view: Path | None = None,
     bus_of: Callable[[str], list[str]] | None = None,
     only: set[str] | None = None,
+    run_key: str | None = None,
 ) -> list[Child]:
     """The run's processes; ``bus_of(name)`` gives a process its own bus flags (multi-host
-    runs: its credentials), ``only`` keeps the processes placed on this host."""
+    runs: its credentials), ``only`` keeps the processes placed on this host; ``run_key``
+    (hex) seals every process's writes (``bus/seal.py``), passed in their environment only."""
     s = launch.spec
 
     def flags(name: str) -> list[str]:
@@ -133,21 +269,22 @@ def children_of(
         return ["--launch-json", str(launch_json), *flags(name)]
 
     env = {"PYTHONPATH": os.pathsep.join(p for p in (launch.base_dir, os.environ.get("PYTHONPATH", "")) if p)}
+    env[seal.ENV] = run_key or ""  # empty: an unsealed run (each process believes every writer's name)
     kids: list[Child] = []
     sim_args = ["--replay", str(replay)] if replay else []
     if view is not None and (only is None or {"sim", "view"} <= only):
         sim_args += ["--wait-for", "view"]  # the launch's view sees the run from its first tick
-    kids.append(Child("sim", python_argv("sim", *common("sim"), *sim_args), env=env, essential=True))
+    kids.append(Child("sim", python_argv("sim", *common("sim"), *sim_args), env=env, essential=True, role="sim"))
     if recording is not None:
         extra = ["--replay-of", str(replay)] if replay else []
-        kids.append(Child("recorder", python_argv("record", *common("recorder"), "--out", str(recording), *extra), env=env))
+        kids.append(Child("recorder", python_argv("record", *common("recorder"), "--out", str(recording), *extra), env=env, role="recorder"))
     if view is not None:  # the Rerun view, rate-limited, into an .rrd (ardoise view --run)
-        kids.append(Child("view", python_argv("view", "--run", launch.run_id, *flags("view"), "--rrd", str(view)), env=env))
+        kids.append(Child("view", python_argv("view", "--run", launch.run_id, *flags("view"), "--rrd", str(view)), env=env, role="view"))
     for a in s.agents:
-        kids.append(Child(a.name, python_argv("agent", a.name, *common(a.name)), a.restart, a.max_restarts, env))
+        kids.append(Child(a.name, python_argv("agent", a.name, *common(a.name)), a.restart, a.max_restarts, env, role="agent"))
     if replay is None:
         for d in s.devices:
-            kids.append(Child(d.name, python_argv("device", d.name, *common(d.name)), d.restart, d.max_restarts, env))
+            kids.append(Child(d.name, python_argv("device", d.name, *common(d.name)), d.restart, d.max_restarts, env, role="device"))
     if only is not None:
         kids = [k for k in kids if k.name in only]
     return kids
@@ -194,21 +331,21 @@ def run(
     out = (lambda line: lines.append(line)) if quiet else None
     stop = stop_event or threading.Event()
     t0 = time.monotonic()
-    group = Group(children_of(launch, launch_json, child.to_args(), recording, replay, sim_bus.to_args(), run_dir / "view.rrd" if view else None), out=out)
+    run_key = os.environ.get(seal.ENV) or seal.new_key()  # the run's own, unless the user shares one
+    group = Group(children_of(launch, launch_json, child.to_args(), recording, replay, sim_bus.to_args(), run_dir / "view.rrd" if view else None, run_key=run_key), out=out)
     sim = group.children["sim"]
+    sim.argv += ["--wait-for", "launcher"]  # its run starts once the launcher's subscriptions are in (RunWatch)
     group.start_one(sim)
     if endpoint is not None and not wait_listening(endpoint, 30.0, lambda: sim.popen is not None and sim.popen.poll() is None):
+        exited = sim.popen.poll() if sim.popen is not None else None
         group.stop()
         group.say(f"the sim did not listen on {endpoint}: " + " | ".join(sim.tail))
-        return LaunchResult(sim.returncode or 1, None, recording, [f"sim: not listening on {endpoint}"], time.monotonic() - t0, list(group.lines))
-    with Bus(child, launch.run_id, "launcher") as bus:
-        outcome = catch_outcome(group)
+        code = exit_status(exited) if exited else EXIT_FAILED
+        return LaunchResult(code, None, recording, [f"sim: not listening on {endpoint}"], time.monotonic() - t0, list(group.lines), reason=f"the sim did not listen on {endpoint}")
+    with Bus(child, launch.run_id, "launcher", seal=seal.Seal(seal.parse_key(run_key))) as bus:
+        watch = RunWatch(bus)
+        bus.declare_alive()  # after the subscriptions: the sim waits for it (--wait-for launcher)
+        group.on_lost = ask_stop(bus)
         supervise(group, bus, stop, threading.Event())
-    code = sim.returncode if sim.returncode is not None else 1
-    if code == 0 and group.failures:
-        code = 1
-    if stop.is_set() and code == 0:
-        code = 130
-    for f in group.failures:
-        group.say(f"failed: {f}")
-    return LaunchResult(code, outcome or None, recording, list(group.failures), time.monotonic() - t0, list(group.lines), group.started_pids)
+        watch.wait_end(sim.returncode, stop.is_set() or bool(group.lost))
+    return result_of(group, watch, stop, recording, t0)

@@ -394,6 +394,14 @@ class RecorderAck(Message, frozen=True, tag="RecorderAck/1"):
     """The recorder has everything up to and including ``tick``."""
 
 
+class RunStop(Message, frozen=True, tag="RunStop/1"):
+    """End the run at the next tick boundary, for ``reason`` (for people: it becomes the run's
+    abort reason). The launcher sends it when a process it started died and will not be
+    restarted (``tick`` -1: not tied to a tick); the master accepts it from the launcher only."""
+
+    reason: str
+
+
 # --- diagnostics (recorded, never compared by replay) ------------------------------
 
 

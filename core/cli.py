@@ -36,21 +36,27 @@ def scenario_path(name: str) -> Path:
 
 
 def _print_outcome(result, out, report: list[str] | None = None) -> None:
-    o = result.outcome or {}
+    o = result.outcome  # the sim's run/outcome (bus.messages.Outcome), None when the run did not end
+
+    def field(name: str, digits: int | None = None) -> object:
+        value = getattr(o, name) if o is not None else None
+        return round(value, digits) if digits is not None and value is not None else value
+
+    loop = f"{result.loop_s:.3f} s (run loop, {result.ticks_per_s:.1f} ticks/s)" if result.loop_s and result.ticks_per_s else "None s (run loop)"
     out(
         "\n".join(
             [
                 "",
                 "outcome",
-                f"  reached          {o.get('reached')}",
-                f"  ticks            {o.get('ticks')}",
-                f"  wall time        {o.get('wall_s')} s (run loop), {result.wall_s:.2f} s with process start-up",
-                f"  min clearance    {o.get('min_clearance_m')} m",
-                f"  max penetration  {o.get('max_penetration_m')} m",
-                f"  path length      {o.get('path_length_m')} m",
+                f"  reached          {field('reached')}",
+                f"  ticks            {field('ticks')}",
+                f"  wall time        {loop}, {result.wall_s:.2f} s with process start-up",
+                f"  min clearance    {field('min_clearance_m')} m",
+                f"  max penetration  {field('max_penetration_m')} m",
+                f"  path length      {field('path_length_m', 4)} m",
                 f"  recording        {result.recording if result.recording else 'off'}",
                 *(report or []),
-                *([f"  aborted          {o['aborted']}"] if o.get("aborted") else []),
+                *([f"  aborted          {result.reason}"] if result.reason else []),
                 f"  exit code        {result.code}" + (f" ({'; '.join(result.failures)})" if result.failures else ""),
             ]
         )
@@ -96,7 +102,7 @@ def cmd_launch(args: argparse.Namespace) -> int:
         return result.code
     report = None if args.no_report else _write_report(result)
     _print_outcome(result, print, report)
-    if args.require_goal and not (result.outcome or {}).get("reached"):
+    if args.require_goal and not (result.outcome is not None and result.outcome.reached):
         return 4 if result.code == 0 else result.code
     return result.code
 
@@ -108,8 +114,7 @@ def _write_report(result) -> list[str]:
     try:
         from ardoise.recordings.report import write
 
-        wall = (result.outcome or {}).get("wall_s")
-        files = write(result.recording, wall_s=wall, wall_source="the sim process's run loop, tick 0 to the stop tick (printed by the sim; not in the recording)")
+        files = write(result.recording, wall_s=result.loop_s, wall_source="the run loop, tick 0 to the outcome as the launcher saw them on the bus (not in the recording)")
     except Exception as exc:  # noqa: BLE001 - the report must not change the run's exit code
         return [f"  report           failed: {type(exc).__name__}: {exc}"]
     return [f"  report           {files.json}", f"                   {files.png}", *_physics_report(result.recording)]
@@ -132,9 +137,12 @@ def _physics_report(recording) -> list[str]:
 
 
 def cmd_physics_report(args: argparse.Namespace) -> int:
+    from ardoise.recordings.mcapfile import recording_path
+
+    paths = [recording_path(f) for f in args.files]  # a directory or a missing file: said before the heavy imports
     from ardoise.recordings import physics_report
 
-    files = physics_report.write(args.files, out_dir=args.out)
+    files = physics_report.write(paths, out_dir=args.out)
     print(f"report      {files.json}\nfigure      {files.png}")
     for s in files.summaries:
         print(s["run"])
@@ -143,18 +151,21 @@ def cmd_physics_report(args: argparse.Namespace) -> int:
 
 
 def cmd_report(args: argparse.Namespace) -> int:
+    from ardoise.recordings.mcapfile import recording_path
+
+    path = recording_path(args.file)
     from ardoise.recordings.report import write
 
-    files = write(args.file, out_dir=args.out, fov_half_angle_deg=args.fov)
+    files = write(path, out_dir=args.out, fov_half_angle_deg=args.fov)
     print("\n".join([f"report      {files.json}", f"figure      {files.png}", *files.report.lines()]))
     return 0
 
 
 def cmd_info(args: argparse.Namespace) -> int:
     from ardoise.recordings.info import info
-    from ardoise.recordings.mcapfile import read
+    from ardoise.recordings.mcapfile import read, recording_path
 
-    i = info(read(args.file))
+    i = info(read(recording_path(args.file)))
     if args.json:
         print(json.dumps(i.__dict__, indent=2, default=str))
     else:
@@ -163,9 +174,10 @@ def cmd_info(args: argparse.Namespace) -> int:
 
 
 def cmd_repair(args: argparse.Namespace) -> int:
+    from ardoise.recordings.mcapfile import recording_path
     from ardoise.recordings.repair import repair
 
-    print("\n".join(repair(args.file, args.out, force=args.force).lines()))
+    print("\n".join(repair(recording_path(args.file), args.out, force=args.force).lines()))
     return 0
 
 
@@ -182,11 +194,14 @@ def cmd_certs(args: argparse.Namespace) -> int:
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
+    from ardoise.recordings.mcapfile import recording_path
+
+    path = recording_path(args.file)  # before the bus is imported
     from ardoise.recordings import replay
 
     if args.play:
-        return replay.play(Path(args.file), speed=args.speed, connect=args.connect)
-    return replay.verify_cli(Path(args.file), Path(args.out), times=args.times, view=args.view)
+        return replay.play(path, speed=args.speed, connect=args.connect)
+    return replay.verify_cli(path, Path(args.out), times=args.times, view=args.view)
 
 
 def cmd_control(args: argparse.Namespace) -> int:
@@ -214,6 +229,9 @@ def cmd_control(args: argparse.Namespace) -> int:
 def cmd_view(args: argparse.Namespace) -> int:
     """A recording (every tick) or a live run (rate-limited) in Rerun: an .rrd and/or a viewer."""
     if args.file:
+        from ardoise.recordings.mcapfile import recording_path
+
+        recording_path(args.file)  # a directory or a missing file: said before anything else
         from ardoise.recordings.view import from_recording
 
         if not args.rrd and not args.spawn:
@@ -236,10 +254,37 @@ def cmd_view(args: argparse.Namespace) -> int:
 
 
 def _seed(text: str) -> int:
-    value = int(text)
+    from ardoise.bus.limits import SEED
+
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
     if value < 0:
         raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {value}")
+    if value > SEED.hi:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0 and <= {SEED.hi}, got {value}")
     return value
+
+
+def _number(name: str, lo: float | None = None, hi: float | None = None, **kw):  # type: ignore[no-untyped-def]
+    """An argparse type: a number in a range of bus/limits.py (``name``), or in ``lo``..``hi``;
+    a refusal says what was expected and what arrived, on one line."""
+    from ardoise.bus import limits
+
+    r = getattr(limits, name) if lo is None else limits.Range(lo, hi, **kw)
+
+    def parse(text: str) -> float | int:
+        try:
+            value: float | int = int(text) if r.integer else float(text)
+        except ValueError:
+            value = None  # type: ignore[assignment]
+        if value is None or r.problem(value):
+            raise argparse.ArgumentTypeError(f"expected {r.describe()}, got {text!r}")
+        return value
+
+    parse.__name__ = name.lower() if lo is None else "number"
+    return parse
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -252,7 +297,7 @@ def build_parser() -> argparse.ArgumentParser:
         sp.add_argument("--out", default="runs", help="folder for recordings and run files (default: runs/)")
         sp.add_argument("--record", default=None, help="recording path (default: <out>/<run-id>.mcap)")
         sp.add_argument("--no-record", action="store_true")
-        sp.add_argument("--max-ticks", type=int, default=None)
+        sp.add_argument("--max-ticks", type=_number("MAX_TICKS"), default=None, metavar="N")
         sp.add_argument("--mode", choices=["lockstep", "realtime"], default=None)
         sp.add_argument("--seed", type=_seed, default=None, metavar="N", help="draw the leader's start within the scene's start_jitter (0: as written)")
         sp.add_argument("--quiet", action="store_true", help="do not echo the processes' logs")
@@ -269,7 +314,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp = sub.add_parser("certs", help="write a launch file's TLS certificates and users' passwords (multi-host security)")
     sp.add_argument("file", help="launch .yaml file (or built-in scenario)")
     sp.add_argument("--out", default=None, metavar="DIR", help="where (default: the launch file's security.certs folder)")
-    sp.add_argument("--days", type=int, default=365, help="validity of the certificates (default: 365)")
+    sp.add_argument("--days", type=_number("", 1, 36_500, integer=True), default=365, help="validity of the certificates (default: 365)")
     sp.set_defaults(func=cmd_certs)
 
     sp = sub.add_parser("info", help="summarise a recording")
@@ -286,7 +331,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp = sub.add_parser("report", help="the outcome report of a recording: <stem>.report.json and <stem>.report.png")
     sp.add_argument("file", help="an .mcap recording")
     sp.add_argument("--out", default=None, metavar="DIR", help="where to write the report (default: beside the recording)")
-    sp.add_argument("--fov", type=float, default=30.0, metavar="DEG", help="field-of-view half angle for the visibility of the target (default: 30)")
+    sp.add_argument("--fov", type=_number("", 0, 180, lo_open=True, unit="deg"), default=30.0, metavar="DEG", help="field-of-view half angle for the visibility of the target (default: 30)")
     sp.set_defaults(func=cmd_report)
 
     sp = sub.add_parser("physics-report", help="the physics mode's figures of recordings: guide axis errors, heights against obstacles, self-collision, feasibility")
@@ -299,10 +344,10 @@ def build_parser() -> argparse.ArgumentParser:
     g = sp.add_mutually_exclusive_group(required=True)
     g.add_argument("--verify", action="store_true", help="re-simulate with processes and compare byte for byte")
     g.add_argument("--play", action="store_true", help="republish the recording on the bus")
-    sp.add_argument("--speed", type=float, default=1.0, help="--play: sim seconds per wall second (0: as fast as possible)")
+    sp.add_argument("--speed", type=_number("", 0, 1e6, note="0: as fast as possible"), default=1.0, help="--play: sim seconds per wall second (0: as fast as possible)")
     sp.add_argument("--connect", action="append", default=[], help="--play: endpoints to connect to")
     sp.add_argument("--out", default="runs", help="--verify: where the replayed recording goes")
-    sp.add_argument("--times", type=int, default=1, help="--verify: replay this many times")
+    sp.add_argument("--times", type=_number("", 1, 10_000, integer=True), default=1, help="--verify: replay this many times")
     sp.add_argument("--view", action="store_true", help="--verify: also run the Rerun view of the replay into <out>/<replay-run-id>/view.rrd")
     sp.set_defaults(func=cmd_replay)
 
@@ -310,11 +355,11 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--run", required=True, help="run id")
     sp.add_argument("--connect", action="append", required=True)
     sp.add_argument("--agent", default=None)
-    sp.add_argument("--rate", type=int, default=None)
+    sp.add_argument("--rate", type=_number("RATE"), default=None, metavar="TICKS")
     sp.add_argument("--pause", action="store_true")
     sp.add_argument("--work", action="store_true")
-    sp.add_argument("--delta-pos", type=float, default=None)
-    sp.add_argument("--delta-or", type=float, default=None)
+    sp.add_argument("--delta-pos", type=_number("DELTA_POS"), default=None, metavar="M")
+    sp.add_argument("--delta-or", type=_number("DELTA_OR"), default=None, metavar="RAD")
     sp.add_argument("--guide", default=None, help="physics mode: the virtual guide to switch (with --guide-on or --guide-off)")
     sp.add_argument("--guide-on", action="store_true")
     sp.add_argument("--guide-off", action="store_true")
@@ -327,9 +372,9 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--run", default=None, help="live: the run id")
     sp.add_argument("--rrd", default=None, metavar="FILE", help="write the view to this .rrd file")
     sp.add_argument("--spawn", action="store_true", help="start a Rerun viewer (needs a display)")
-    sp.add_argument("--hz", type=float, default=30.0, help="live: log at most this many updates per wall second (default 30; 0: every update)")
+    sp.add_argument("--hz", type=_number("", 0, 10_000, note="0: every update"), default=30.0, help="live: log at most this many updates per wall second (default 30; 0: every update)")
     sp.add_argument("--bind", default="127.0.0.1", help="the spawned viewer's listening address (default: loopback only)")
-    sp.add_argument("--port", type=int, default=9876, help="the spawned viewer's gRPC port (default 9876)")
+    sp.add_argument("--port", type=_number("PORT"), default=9876, help="the spawned viewer's gRPC port (default 9876)")
     sp.add_argument("--memory-limit", default="25%", help="the spawned viewer drops its oldest data past this (default 25%% of RAM)")
     add_bus_flags(sp)
     sp.set_defaults(func=cmd_view)

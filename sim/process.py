@@ -1,8 +1,12 @@
-"""``ardoise sim``: the simulation process, home of the master agent."""
+"""``ardoise sim``: the simulation process, home of the master agent.
+
+The run's outcome is on the bus (``keys.OUTCOME``, from the master's store); when the run
+ended early, the reason follows it on ``diag/log/sim`` (a ``LogLine`` of level ``STOP``),
+which is how the launcher learns both (``bus/launcher.py``: ``RunWatch``). What it prints
+is for people only."""
 
 from __future__ import annotations
 
-import json
 import logging
 import sys
 import time
@@ -10,7 +14,9 @@ from typing import TYPE_CHECKING
 
 from ardoise.bus import codec, keys, process
 from ardoise.bus import launch as launchfile
+from ardoise.bus import messages as m
 from ardoise.bus.blackboard import Bus
+from ardoise.bus.launcher import EXIT_ABORTED, STOP_LEVEL
 from ardoise.bus.session import BusConfig
 from ardoise.bus.tick import ReplaySchedule
 from ardoise.errors import ArdoiseError
@@ -19,12 +25,9 @@ from ardoise.sim.scene import load_scene
 from ardoise.sim.world import World
 
 if TYPE_CHECKING:
-    from ardoise.bus import messages as m
     from ardoise.sim.fmu_plant import Plant
 
 log = logging.getLogger("ardoise.sim")
-
-EXIT_ABORTED = 3
 
 
 def master_config(launch: launchfile.Launch) -> MasterConfig:
@@ -117,22 +120,15 @@ def _run(
                 log.error("processes not alive after 60 s: %s", ", ".join(missing))
             return 2
         t0 = time.monotonic()
-        outcome = master.run()
+        outcome = master.run()  # it has published the outcome
         wall = time.monotonic() - t0
-        report = {
-            "reached": outcome.reached,
-            "ticks": outcome.ticks,
-            "wall_s": round(wall, 3),
-            "ticks_per_s": round(outcome.ticks / wall, 1) if wall > 0 else None,
-            "min_clearance_m": outcome.min_clearance_m,
-            "max_penetration_m": outcome.max_penetration_m,
-            "path_length_m": round(outcome.path_length_m, 4),
-            "final_distance_m": round(outcome.final_distance_m, 4),
-            "aborted": master.aborted,
-            "rejected": bus.rejections,
-        }
-        print("OUTCOME " + json.dumps(report), flush=True)
-        return EXIT_ABORTED if master.aborted and master.aborted != "stopped by signal" else 0
+        code = EXIT_ABORTED if master.aborted and master.aborted != "stopped by signal" else 0
+        if master.aborted:
+            log.log(logging.ERROR if code else logging.WARNING, "the run ended early: %s", master.aborted)
+            bus.put(keys.LOG("sim"), m.LogLine(tick=outcome.ticks, process="sim", level=STOP_LEVEL, text=master.aborted))
+        rate = f", {outcome.ticks / wall:.1f} ticks/s" if wall > 0 else ""
+        print(f"run ended at tick {outcome.ticks} after {wall:.3f} s{rate}: goal {'reached' if outcome.reached else 'not reached'}, {bus.rejections} messages rejected", flush=True)
+        return code
 
 
 def main(argv: list[str] | None = None) -> int:

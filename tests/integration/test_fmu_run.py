@@ -201,7 +201,7 @@ def test_a_killed_worker_ends_the_run_and_the_sim_survives(tmp_path: Path, test_
         sub.undeclare()
     result = run.join()
     assert result.code == 3, result.failures
-    aborted = result.outcome["aborted"]
+    aborted = result.reason
     assert aborted.startswith("fmu joint: its worker process died (killed by SIGKILL) during the doStep of tick "), aborted
     r = read(rec)
     assert r.complete

@@ -139,6 +139,7 @@ STRATEGIES: dict[type, st.SearchStrategy] = {
     ),
     m.AgentInfo: st.builds(m.AgentInfo, tick=ticks, agent=names, kind=names, reads=st.lists(names, max_size=3), writes=st.lists(names, max_size=3)),
     m.RecorderAck: st.builds(m.RecorderAck, tick=ticks),
+    m.RunStop: st.builds(m.RunStop, tick=ints, reason=names),
     m.Rejection: st.builds(m.Rejection, tick=ints, by=names, key=names, writer=names, expected=names, got=names, count=ints),
     m.Stall: st.builds(m.Stall, tick=ticks, waiting_for=st.lists(names, max_size=3), waited_s=finite, lost=st.lists(names, max_size=2)),
     m.Late: st.builds(m.Late, tick=ticks, agents=st.lists(names, max_size=3)),
