@@ -1,13 +1,18 @@
-"""Lockstep tick rate: ardoise against a raw zenoh-python lockstep, side by side.
+"""Lockstep tick rate: ardoise against a raw zenoh-python lockstep and a dora-rs dataflow, side by side.
 
 For N = 1, 3, 6 agent processes it measures ticks per second of
 
 * **raw**: a master publishes a tick, N processes reply, the master waits for
   all N replies (plain zenoh-python, the same peer topology and flags);
+* **dora**: the same lockstep as a dora-rs dataflow (``dora run``, local mode: one master
+  node and N replier nodes, Python, bench/dora_lockstep/); the master times its own loop;
 * **ardoise**: ``ardoise launch`` with N ``idle`` agents, recording off and on
   (the sim's own measurement of its run loop, process start-up excluded);
 
-and prints the ratio ardoise / raw. Run: ``python bench/lockstep.py``; with ``--cpu``
+all over the same number of ticks, and prints one row per (N, recording) with the ratios
+ardoise / raw (``ratio_raw``) and ardoise / dora (``ratio_dora``). dora comes with the
+``bench`` extra (``pip install -e '.[bench]'``); ``--no-dora`` leaves it out (``ratio_dora=n/a``).
+Run: ``python bench/lockstep.py``; with ``--cpu``
 it also prints the µs of CPU each process spends per tick (sim, recorder, each agent;
 the raw master and each replier): the runs are CPU-bound on a small machine, so these
 say where a tick's time goes.
@@ -20,6 +25,8 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -204,6 +211,96 @@ class CpuSampler:
         return out
 
 
+DORA_NODES = Path(__file__).resolve().parent / "dora_lockstep"
+
+
+def dora_cli() -> str | None:
+    """The ``dora`` CLI: beside this Python first (the venv's), else on PATH."""
+    return shutil.which("dora", path=os.pathsep.join([str(Path(sys.executable).parent), os.environ.get("PATH", "")]))
+
+
+def dora_missing() -> str | None:
+    """Why the dora rows cannot run here, or None when they can."""
+    for module in ("dora", "pyarrow"):
+        try:
+            __import__(module)
+        except ImportError as e:
+            return f"Python package {module!r} not importable ({e}); install the bench extra: pip install -e '.[bench]'"
+    if dora_cli() is None:
+        return "no `dora` CLI beside this Python or on PATH; install the bench extra: pip install -e '.[bench]' (dora-rs-cli)"
+    return None
+
+
+def dora_dataflow(n: int, ticks: int, scripts: str = "", out: str | None = None, warmup: int = 20) -> str:
+    """The dataflow YAML of the dora lockstep: ``master`` sends ``tick`` to N repliers ``r0…``, each replies on ``reply``.
+
+    ``scripts`` prefixes the node scripts' paths (empty: beside the YAML); ``out`` is the master's
+    result file, also passed to each replier so that the run's processes can be found in /proc."""
+    master_args = f"--n {n} --ticks {ticks} --warmup {warmup}" + (f" --out {out}" if out else "")
+    lines = ["# dora lockstep, written by bench/lockstep.py (dora_dataflow); run: dora run dataflow.yml", "nodes:",
+             "  - id: master", f"    path: {scripts}master.py", f"    args: {master_args}", "    outputs: [tick]", "    inputs:"]
+    lines += [f"      r{i}: r{i}/reply" for i in range(n)]
+    for i in range(n):
+        lines += [f"  - id: r{i}", f"    path: {scripts}replier.py"] + ([f"    args: {out}"] if out else [])
+        lines += ["    inputs:", "      tick: master/tick", "    outputs: [reply]"]
+    return "\n".join(lines) + "\n"
+
+
+def _dora_nodes(tag: str) -> dict[str, list[int]]:
+    """The master and replier processes of the dora run whose result file is ``tag``."""
+    roles: dict[str, list[int]] = {}
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            argv = (entry / "cmdline").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        if tag.encode() not in argv:
+            continue
+        for role in ("master", "replier"):
+            if any(a.endswith(f"{role}.py".encode()) for a in argv):
+                roles.setdefault(role, []).append(int(entry.name))
+    return roles
+
+
+def dora_lockstep(n: int, ticks: int, cpu: dict[str, float] | None = None, timeout_s: float | None = None) -> float:
+    """``dora run`` of the lockstep dataflow; its master's own measure of ``ticks`` ticks (after 20 untimed)."""
+    cli = dora_cli()
+    if cli is None:
+        raise RuntimeError(dora_missing() or "no dora CLI")
+    folder = Path(tempfile.mkdtemp(prefix="ardoise-bench-dora-"))
+    result = folder / "result.json"
+    dataflow = folder / "dataflow.yml"
+    dataflow.write_text(dora_dataflow(n, ticks, scripts=f"{DORA_NODES}/", out=str(result)))
+    # `path: x.py` nodes run with the `python` on PATH: this one, with dora-rs and pyarrow
+    env = {**os.environ, "PATH": os.pathsep.join([str(Path(sys.executable).parent), os.environ.get("PATH", "")])}
+    log = folder / "dora.log"
+    timeout_s = timeout_s or 60 + ticks / 50
+    with log.open("wb") as f:
+        proc = subprocess.Popen([cli, "run", str(dataflow), "--log-level", "info"], cwd=folder, stdout=f, stderr=subprocess.STDOUT, env=env)
+        sampler = CpuSampler(lambda: {"dora run": [proc.pid], **_dora_nodes(str(result))})
+        try:
+            with sampler:  # stopped as the master writes its figure: the loop's end, before the shut-down
+                deadline = time.monotonic() + timeout_s
+                while not result.exists() and proc.poll() is None and time.monotonic() < deadline:
+                    time.sleep(0.02)
+            code = proc.wait(timeout=max(1.0, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+            code = None
+    tail = "\n".join(log.read_text(errors="replace").splitlines()[-20:])
+    if code != 0 or not result.exists():
+        why = f"timed out after {timeout_s:.0f} s" if code is None else f"exit status {code}"
+        raise RuntimeError(f"dora run failed ({why}, N={n}); dataflow and log in {folder}:\n{tail}")
+    rate = float(json.loads(result.read_text())["ticks_per_s"])
+    if cpu is not None:
+        cpu.update(sampler.per_tick(rate, ticks / rate))
+    shutil.rmtree(folder, ignore_errors=True)
+    return rate
+
+
 def _children_by_role(out: Path) -> dict[str, list[int]]:
     """The ardoise processes of a run writing under ``out``, by role (sim, recorder, agent)."""
     roles: dict[str, list[int]] = {}
@@ -243,38 +340,74 @@ def ardoise_lockstep(n: int, ticks: int, record: bool, out: Path, cpu: dict[str,
     sampler = CpuSampler(lambda: _children_by_role(out))
     with sampler:
         result = launcher.run(launch, out, recording=rec, quiet=True)
-    if result.code != 0 or not result.outcome:
+    if result.code != 0 or result.ticks_per_s is None:
         raise RuntimeError(f"ardoise run failed: {result.failures}\n" + "\n".join(l for _, l in result.lines[-20:]))
-    rate = float(result.outcome["ticks_per_s"])
+    rate = result.ticks_per_s
     if cpu is not None:
         cpu.update(sampler.per_tick(rate, ticks / rate))
     return rate
 
 
+def _row(n: int, record: bool, raw: float, codec_floor: float, dora: float | None, ardoise: float) -> str:
+    """One table row, fixed format: ``N=<n> off|rec`` then ``key=value`` columns (ticks/s, then ratios)."""
+    def col(key: str, value: float | None, fmt: str, width: int) -> str:
+        return f"{key}={'n/a' if value is None else format(value, fmt)}".ljust(width)
+
+    label = f"N={n} {'rec' if record else 'off'}"
+    return (f"{label:<9}" + col("raw", raw, ".0f", 10) + col("raw+codec", codec_floor, ".0f", 16)
+            + col("dora", dora, ".0f", 11) + col("ardoise", ardoise, ".0f", 14)
+            + col("ratio_codec", codec_floor / raw, ".2f", 18) + col("ratio_raw", ardoise / raw, ".2f", 16)
+            + col("ratio_dora", None if dora is None else ardoise / dora, ".2f", 0)).rstrip()
+
+
+ROW = re.compile(r"^N=(\d+) (off|rec) +raw=(\d+) +raw\+codec=(\d+) +dora=(\d+|n/a) +ardoise=(\d+) +"
+                 r"ratio_codec=(\d+\.\d\d) +ratio_raw=(\d+\.\d\d) +ratio_dora=(\d+\.\d\d|n/a)$", re.M)
+"""A table row as :func:`_row` prints it (for tests and scripts reading the output)."""
+
+
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(description=__doc__)
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--ticks", type=int, default=3000)
     p.add_argument("--agents", type=int, nargs="*", default=[1, 3, 6])
     p.add_argument("--repeat", type=int, default=1, help="interleaved repetitions; the best of each is kept")
     p.add_argument("--out", default=None, help="where recordings go (default: a temporary folder)")
     p.add_argument("--cpu", action="store_true", help="also print µs of CPU per tick of each process, by role (steady state, from /proc)")
+    p.add_argument("--no-dora", action="store_true", help="leave the dora-rs lockstep out (ratio_dora=n/a), e.g. without the bench extra")
     args = p.parse_args(argv)
+    no_dora = "--no-dora" if args.no_dora else None
+    if no_dora is None and (missing := dora_missing()) is not None:
+        print(f"dora cannot run: {missing}; or pass --no-dora", file=sys.stderr)
+        return 2
     out = Path(args.out or tempfile.mkdtemp(prefix="ardoise-bench-runs-"))
     rows = []
-    print(f"lockstep ticks/s, {args.ticks} ticks, best of {args.repeat}; ratio = ardoise / raw (same run)")
-    print("raw+codec: the raw lockstep doing ardoise's codec work per message (decode, step, encode), for reference")
-    print(f"{'N':>3} {'raw':>9} {'raw+codec':>10} {'ratio':>6} {'ardoise':>9} {'ratio':>6} {'ardoise+rec':>12} {'ratio':>6}")
+    print(f"lockstep ticks/s, {args.ticks} ticks, best of {args.repeat}; ratio_raw = ardoise / raw, ratio_dora = ardoise / dora (same run)")
+    print("raw+codec: the raw lockstep doing ardoise's codec work per message (decode, step, encode), for reference; ratio_codec = raw+codec / raw")
+    if no_dora:
+        print(f"dora: skipped ({no_dora}), ratio_dora=n/a")
+    else:
+        from importlib.metadata import version
+
+        print(f"dora: dora-rs {version('dora-rs')} dataflow, a master node and N replier nodes (Python), `dora run` (local mode)")
+    print("row: N=<agents> off|rec (ardoise recording off / on); raw, raw+codec and dora are the same figures in both rows of an N")
     for n in args.agents:
-        raw = codec_floor = plain = rec = 0.0
-        cpus: dict[str, dict[str, float]] = {"raw": {}, "raw+codec": {}, "ardoise": {}, "ardoise+rec": {}}
+        raw = codec_floor = plain = rec = dora = 0.0
+        cpus: dict[str, dict[str, float]] = {"raw": {}, "raw+codec": {}, "dora": {}, "ardoise": {}, "ardoise+rec": {}}
+        if no_dora:
+            del cpus["dora"]
         for _ in range(args.repeat):  # interleave so that machine noise hits all of them alike
             raw = max(raw, raw_lockstep(n, args.ticks, cpu=cpus["raw"]))
             codec_floor = max(codec_floor, raw_lockstep(n, args.ticks, work=True, cpu=cpus["raw+codec"]))
+            if not no_dora:
+                dora = max(dora, dora_lockstep(n, args.ticks, cpu=cpus["dora"]))
             plain = max(plain, ardoise_lockstep(n, args.ticks, False, out, cpu=cpus["ardoise"]))
             rec = max(rec, ardoise_lockstep(n, args.ticks, True, out, cpu=cpus["ardoise+rec"]))
-        rows.append({"agents": n, "raw": raw, "raw_codec": codec_floor, "ardoise": plain, "ardoise_recording": rec,
-                     "ratio_codec": codec_floor / raw, "ratio": plain / raw, "ratio_recording": rec / raw})
-        print(f"{n:>3} {raw:>9.0f} {codec_floor:>10.0f} {codec_floor / raw:>6.2f} {plain:>9.0f} {plain / raw:>6.2f} {rec:>12.0f} {rec / raw:>6.2f}", flush=True)
+        d = None if no_dora else dora
+        rows.append({"agents": n, "raw": raw, "raw_codec": codec_floor, "dora": d, "ardoise": plain, "ardoise_recording": rec,
+                     "ratio_codec": codec_floor / raw, "ratio": plain / raw, "ratio_recording": rec / raw,
+                     "ratio_dora": None if d is None else plain / d, "ratio_dora_recording": None if d is None else rec / d,
+                     "dora_skipped": no_dora})
+        print(_row(n, False, raw, codec_floor, d, plain), flush=True)
+        print(_row(n, True, raw, codec_floor, d, rec), flush=True)
         if args.cpu:
             for label, roles in cpus.items():
                 count = {"replier": n, "agent": n}
