@@ -31,6 +31,7 @@ from ardoise.sim.guides import EnergyLedger, PrismaticGuide, cross
 from ardoise.sim.physics import StepResult
 from ardoise.sim.physics_config import Guide, setup
 from ardoise.sim.retarget import Retargeter
+from ardoise.sim.world_model import WorldModel
 
 log = logging.getLogger(__name__)
 PENETRATION_M = 1e-6  # below this the skin is touching, not in collision (the contact solve's round-off is ~1e-8 m)
@@ -61,7 +62,9 @@ def guide_error(g: Guide, M: pin.SE3) -> tuple[float, float]:
     return _angle(M.rotation @ g.lamp_axis, to_spot), 0.0
 
 
-class PhysicsWorld:
+class PhysicsWorld(WorldModel):
+    """The physical manikin driven by motion capture (the paper's second system)."""
+
     def __init__(self, scene: m.Scene, physics: PhysicsEntry, tick_hz: float) -> None:
         self.scene = scene
         self.leader = scene.leader

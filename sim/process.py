@@ -20,6 +20,7 @@ from ardoise.bus.launcher import EXIT_ABORTED, STOP_LEVEL
 from ardoise.bus.session import BusConfig
 from ardoise.bus.tick import ReplaySchedule
 from ardoise.errors import ArdoiseError
+from ardoise.sim import drivers
 from ardoise.sim.master import Master, MasterConfig
 from ardoise.sim.scene import load_scene
 from ardoise.sim.world import World
@@ -120,7 +121,7 @@ def _run(
                 log.error("processes not alive after 60 s: %s", ", ".join(missing))
             return 2
         t0 = time.monotonic()
-        outcome = master.run()  # it has published the outcome
+        outcome = master.run(drivers.for_run(master))  # it has published the outcome
         wall = time.monotonic() - t0
         code = EXIT_ABORTED if master.aborted and master.aborted != "stopped by signal" else 0
         if master.aborted:

@@ -19,10 +19,13 @@ from ardoise.sim.articulation import Articulation
 from ardoise.sim.collision import CollisionWorld
 from ardoise.sim.models import of as model_of
 from ardoise.sim.skin import SkinCollision
+from ardoise.sim.world_model import WorldModel
 from ardoise.sim.rotations import angle_between_quats, normalise, quat_multiply, rotvec_to_quat
 
 
-class World:
+class World(WorldModel):
+    """Rigid bodies moved by the agents' displacements, with no dynamics of their own."""
+
     def __init__(self, scene: m.Scene) -> None:
         self.scene = scene
         self.leader = scene.leader

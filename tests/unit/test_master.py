@@ -13,6 +13,7 @@ import pytest
 
 from ardoise.bus import codec, keys
 from ardoise.bus import messages as m
+from ardoise.sim import drivers
 from ardoise.sim.master import Master, MasterConfig
 from ardoise.sim.world import World
 
@@ -49,7 +50,7 @@ class FakeBus:
     def _publish(self, key: keys.Key, payload: bytes) -> None:
         self.published.append((key.name, payload))
         if key is keys.JOURNAL and self.master is not None:  # the recorder: has it all (acknowledged as it would be)
-            self.master._ack = max(self.master._ack, codec.decode(keys.JOURNAL, payload).tick)
+            self.master.journal.acknowledge(codec.decode(keys.JOURNAL, payload).tick)
         if key is keys.TICK and self.master is not None:
             tick = codec.decode(keys.TICK, payload)
             due = list(tick.due)
@@ -79,7 +80,7 @@ def run_master(order: str, ticks: int = 30, seed: int = 0, rates: dict[str, int]
     cfg = MasterConfig(max_ticks=ticks, agents=[(n, r, False) for n, r in rates.items()], stop_on_goal=False, delta_pos=0.01, recorder=True)
     master = Master(bus, cfg, World(SCENE))  # type: ignore[arg-type]
     bus.master = master
-    master.run()
+    master.run(drivers.for_run(master))
     return bus
 
 
@@ -175,7 +176,7 @@ def test_an_agent_memo_goes_on_the_blackboard_at_the_next_tick() -> None:
     cfg = MasterConfig(max_ticks=5, agents=[("a", 1, False)], stop_on_goal=False)
     master = Master(bus, cfg, World(SCENE))  # type: ignore[arg-type]
     bus.master = master
-    master.run()
+    master.run(drivers.for_run(master))
     memos = [codec.decode(keys.AGENT_MEMO("a"), p) for k, p in bus.published if k == "agent/a/memo"]
     assert [(x.tick, x.values["seen"]) for x in memos] == [(t, float(t - 1)) for t in range(1, 6)]
     ticks = [codec.decode(keys.TICK, p) for k, p in bus.published if k == "tick"]
@@ -243,7 +244,7 @@ def test_a_stalled_tick_and_unacknowledged_journals_are_sent_again_and_the_run_i
     cfg = MasterConfig(max_ticks=20, agents=[(n, r, False) for n, r in rates.items()], stop_on_goal=False, delta_pos=0.01, recorder=True, deadline_s=0.05, window=4)
     master = Master(bus, cfg, World(SCENE))  # type: ignore[arg-type]
     bus.master = master
-    outcome = master.run()
+    outcome = master.run(drivers.for_run(master))
     assert not master.aborted and outcome.ticks == 20
     assert bus.ticks_seen[7] >= 2  # tick 7 was sent again
     sent = [codec.decode(keys.JOURNAL, p).seq for k, p in bus.published if k == "tick/journal"]
@@ -251,7 +252,7 @@ def test_a_stalled_tick_and_unacknowledged_journals_are_sent_again_and_the_run_i
     stalls = [codec.decode(keys.STALL, p) for k, p in bus.published if k == "diag/stall"]
     assert {7} <= {s.tick for s in stalls}
     assert _protocol(bus) == _protocol(clean)
-    assert master._inbox == {} and bus.rejected == []  # the late copy was dropped, not kept or rejected
+    assert len(master.inbox) == 0 and bus.rejected == []  # the late copy was dropped, not kept or rejected
 
 
 def idle_master(agents: tuple[str, ...] = ("a",), recorder: bool = False) -> tuple[FakeBus, Master]:
@@ -269,7 +270,7 @@ def test_contributions_and_samples_outside_the_tick_window_are_refused() -> None
         master._on_contribution(keys.CONTRIBUTION("a"), c, "a", codec.encode(c))
     s = m.DeviceSample(tick=10**9, device="dev", seq=1, device_time_ns=0, received_ns=0, translation=(0.0, 0.0, 0.0), rotation=(0.0, 0.0, 0.0))
     master._on_device(keys.DEVICE("dev"), s, "dev")
-    assert master._inbox == {} and master._samples == {}
+    assert len(master.inbox) == 0 and master.inputs._samples == {}
     assert bus.rejected == [
         "on agent/a/contribution from a: expected a contribution for a tick in -256..1 (the open tick is 0), got one for tick 2",
         "on agent/a/contribution from a: expected a contribution for a tick in -256..1 (the open tick is 0), got one for tick 1000000000",
@@ -281,11 +282,11 @@ def test_contributions_and_samples_outside_the_tick_window_are_refused() -> None
 def test_the_inbox_is_bounded() -> None:
     """Past its bound the inbox refuses what comes, saying so; it never grows without limit."""
     bus, master = idle_master(agents=tuple(f"x{i}" for i in range(100)))
-    master._inbox_max = 3
+    master.inbox.capacity = 3
     for i in range(5):
         c = m.Contribution(tick=0, agent=f"x{i}")
         master._on_contribution(keys.CONTRIBUTION(f"x{i}"), c, f"x{i}", codec.encode(c))
-    assert len(master._inbox) == 3
+    assert len(master.inbox) == 3
     assert bus.rejected[-1] == "on agent/x4/contribution from x4: expected room in the sim's inbox (at most 3 contributions held), got one for tick 0 with the inbox full"
 
 
@@ -294,9 +295,9 @@ def test_only_the_recorder_acknowledges_and_never_the_future() -> None:
     bus, master = idle_master(recorder=True)
     master._on_ack(keys.RECORDER_ACK, m.RecorderAck(tick=0), "recorder (unauthenticated)")
     master._on_ack(keys.RECORDER_ACK, m.RecorderAck(tick=10**9), "recorder")
-    assert master._ack == -1
+    assert master.journal.acked == -1
     master._on_ack(keys.RECORDER_ACK, m.RecorderAck(tick=0), "recorder")
-    assert master._ack == 0
+    assert master.journal.acked == 0
     assert bus.rejected == [
         "on recorder/ack from recorder (unauthenticated): expected an acknowledgement written by recorder, got one written by recorder (unauthenticated)",
         "on recorder/ack from recorder: expected an acknowledgement of a tick ≤ 0 (the last tick opened), got tick 1000000000",
@@ -332,7 +333,7 @@ def test_a_failing_step_ends_the_run_at_once_and_names_itself() -> None:
     cfg = MasterConfig(max_ticks=50, agents=[("a", 1, False)], stop_on_goal=False, deadline_s=30.0)
     master = Master(bus, cfg, BrokenWorld(SCENE))  # type: ignore[arg-type]
     bus.master = master
-    done = threading.Thread(target=master.run, daemon=True)
+    done = threading.Thread(target=master.run, args=(drivers.for_run(master),), daemon=True)
     done.start()
     done.join(20)
     assert not done.is_alive(), "the run did not end"
@@ -347,7 +348,7 @@ def test_the_blackboard_copy_of_a_sample_carries_no_wall_clock() -> None:
     bus, master = idle_master()
     s = m.DeviceSample(tick=0, device="dev", seq=1, device_time_ns=5, received_ns=123456789, translation=(1.0, 0.0, 0.0), rotation=(0.0, 0.0, 0.0))
     master._on_device(keys.DEVICE("dev"), s, "dev")
-    master._latch(0)
+    master.open_tick(0)
     [payload] = [p for k, p in bus.published if k == "input/dev"]
     latched = codec.decode(keys.INPUT("dev"), payload).sample
     assert latched.received_ns == 0 and latched.device_time_ns == 5 and latched.translation == (1.0, 0.0, 0.0)

@@ -1,0 +1,167 @@
+"""Where a run's external inputs come from: live (control requests, device samples) or a recording.
+
+The master asks its inputs, at each tick, for the live control to apply and the device
+values to latch, and which contributions close the tick; it never asks which kind it has.
+
+* :class:`LiveInputs`, lockstep and realtime: requests and samples as they arrive, checked
+  (a sample's writer, tick window and sequence: ``bus/windows.py``).
+* :class:`RecordedInputs`, replay: exactly what the recording latched, applied and was late with.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable, Sequence
+
+import msgspec
+
+from ardoise.bus import codec, keys, windows
+from ardoise.bus import messages as m
+from ardoise.bus.tick import ReplaySchedule, apply_request
+from ardoise.sim.inbox import Slot
+from ardoise.sim.world_model import WorldModel
+
+Publish = Callable[..., None]  # publish(key, msg=None, payload=None): a blackboard value, if it changed
+Put = Callable[[keys.Key, m.Message], object]  # a plain put (diagnostics)
+Reject = Callable[[str, str, str, str], None]  # reject(key, writer, expected, got)
+Item = tuple[str, int]  # a barrier item: (agent or "device:<name>", tick)
+
+
+class LiveInputs:
+    """Control requests and device samples as they arrive."""
+
+    replay = False
+
+    def __init__(self, devices: Sequence[tuple[str, bool]], max_ticks: int, stop_on_goal: bool, reject: Reject) -> None:
+        self.devices = list(devices)  # (name, lockstep)
+        self.last_tick = max_ticks
+        self.stop_on_goal = stop_on_goal
+        self._reject = reject
+        self._lock = threading.Lock()
+        self._requests: list[m.ControlRequest] = []
+        self._samples: dict[str, m.DeviceSample | m.MocapFrame] = {}
+        self._since_latch: dict[str, int] = {}
+        self._latched_seq: dict[str, int] = {}
+
+    # -- arrivals (zenoh threads) ---------------------------------------------------------------
+    def on_request(self, msg: m.ControlRequest) -> None:
+        with self._lock:
+            self._requests.append(msg)
+
+    def on_device(self, key: keys.Key, msg: m.DeviceSample | m.MocapFrame, writer: str, now: int) -> Item | None:
+        """File a device sample while tick ``now`` is open; returns its barrier item, or None
+        when it is refused (recorded) or a copy of the last one (its answer to a tick sent again)."""
+        device = keys.DEVICE.owner(key.name) or keys.MOCAP.owner(key.name) or ""
+        if writer != device or msg.device != device:
+            self._reject(key.name, writer, f"a sample of device {device} written by it", f"device={msg.device!r} written by {writer!r}")
+            return None
+        if not now - windows.LATE_TICKS <= msg.tick <= now + 1:
+            self._reject(key.name, writer, f"a sample stamped with a tick in {now - windows.LATE_TICKS}..{now + 1} (the open tick is {now})", f"tick {msg.tick}")
+            return None
+        with self._lock:
+            last = self._samples.get(device)
+            if last is not None and msg == last:
+                return None
+            bad_seq = last is not None and not last.seq < msg.seq <= last.seq + windows.SEQ_JUMP
+            if not bad_seq:
+                self._samples[device] = msg
+                self._since_latch[device] = self._since_latch.get(device, 0) + 1
+        if bad_seq:
+            assert last is not None
+            self._reject(key.name, writer, f"seq in {last.seq + 1}..{last.seq + windows.SEQ_JUMP} (strictly increasing, bounded jumps)", f"seq {msg.seq}")
+            return None
+        return (f"device:{device}", msg.tick)
+
+    # -- at a tick ------------------------------------------------------------------------------
+    def scene(self, world: WorldModel) -> bytes:
+        return codec.encode(world.scene)
+
+    def control(self, t: int, current: m.ControlState) -> tuple[m.ControlState, bytes | None] | None:
+        """The control as of tick ``t`` after the requests that arrived, when it changed (or at tick 0)."""
+        with self._lock:
+            requests, self._requests = self._requests, []
+        control = current
+        for req in requests:
+            control, refused = apply_request(control, req, t)
+            if refused:
+                self._reject(keys.CONTROL_REQUEST.name, req.sender, "a valid control request", refused)
+        if control is not current or t == 0:
+            return m.ControlState(tick=t, delta_pos=control.delta_pos, delta_or=control.delta_or, agents=control.agents, guides=control.guides), None
+        return None
+
+    def latch(self, t: int, publish: Publish, put: Put) -> None:
+        """Each device's newest sample into ``input/<device>`` (blackboard: no wall clock), with its latency."""
+        if not self.devices:
+            return
+        with self._lock:
+            samples = dict(self._samples)
+            counts, self._since_latch = self._since_latch, {}
+        now = time.monotonic_ns()
+        for device, _lockstep in self.devices:
+            s = samples.get(device)
+            if s is None or self._latched_seq.get(device) == s.seq:
+                continue
+            self._latched_seq[device] = s.seq
+            if isinstance(s, m.MocapFrame):
+                publish(keys.MOCAP_INPUT(device), m.MocapInput(tick=t, frame=msgspec.structs.replace(s, received_ns=0)))
+            else:
+                publish(keys.INPUT(device), m.Input(tick=t, sample=msgspec.structs.replace(s, received_ns=0)))
+            put(keys.LATENCY(device), m.Latency(tick=t, device=device, seq=s.seq, latency_ns=now - s.received_ns, skipped=counts.get(device, 1) - 1))
+
+    def wanted(self, t: int, due: list[str]) -> list[Slot]:
+        """The contributions that close tick ``t``, in application order: those due at ``t``."""
+        return [(t, name) for name in due]
+
+    def barrier_devices(self, t: int) -> list[Item]:
+        """The lockstep devices' samples tick ``t`` waits for, and those of them already in."""
+        return [(f"device:{d}", t) for d, lockstep in self.devices if lockstep]
+
+    def present_devices(self, t: int) -> list[Item]:
+        with self._lock:
+            return [(f"device:{d}", t) for d, s in self._samples.items() if s.tick == t]
+
+    def late(self, t: int) -> list[str]:
+        return []
+
+
+class RecordedInputs:
+    """A recording's inputs, ledger and lateness, fed back tick by tick (replay)."""
+
+    replay = True
+    stop_on_goal = False  # a replay runs to the recorded stop tick
+
+    def __init__(self, schedule: ReplaySchedule) -> None:
+        self.schedule = schedule
+        self.last_tick = schedule.last_tick
+
+    def on_request(self, msg: m.ControlRequest) -> None:
+        """Live requests do not steer a replay: its control is the recording's."""
+
+    def on_device(self, key: keys.Key, msg: m.DeviceSample | m.MocapFrame, writer: str, now: int) -> Item | None:
+        return None
+
+    def scene(self, world: WorldModel) -> bytes:
+        return self.schedule.scene
+
+    def control(self, t: int, current: m.ControlState) -> tuple[m.ControlState, bytes | None] | None:
+        payload = self.schedule.control.get(t)
+        if payload is not None:
+            return codec.decode(keys.CONTROL, payload, "recording"), payload
+        return (current, None) if t == 0 else None
+
+    def latch(self, t: int, publish: Publish, put: Put) -> None:
+        for topic, payload in self.schedule.inputs.get(t, []):
+            publish(keys.lookup(topic), payload=payload)
+
+    def wanted(self, t: int, due: list[str]) -> list[Slot]:
+        return [(a.tick, a.agent) for a in self.schedule.applied.get(t, [])]
+
+    def barrier_devices(self, t: int) -> list[Item]:
+        return []
+
+    def present_devices(self, t: int) -> list[Item]:
+        return []
+
+    def late(self, t: int) -> list[str]:
+        return list(self.schedule.late.get(t, []))
