@@ -140,9 +140,11 @@ def test_panel_changes_a_live_run_and_the_changes_replay(tmp_path: Path) -> None
         term.wait_for("Δ_pos 0.02 m and Δ_or 0.01 rad", lambda s: "Δ_pos 0.02 m" in s and "Δ_or 0.01 rad" in s)
         term.keys("Up", "-")  # repulsion is at λ 1 already: nothing is sent
         term.wait_for("that λ cannot go below 1", lambda s: "already 1" in s)
-        refused = cli("control", "--run", run.run_id, "--connect", run.endpoint, "--agent", "attraction", "--rate", "0")
+        bad = cli("control", "--run", run.run_id, "--connect", run.endpoint, "--agent", "attraction", "--rate", "0")
+        assert bad.returncode == 2 and "argument --rate: expected an integer >= 1" in bad.stderr  # refused before it is sent
+        refused = cli("control", "--run", run.run_id, "--connect", run.endpoint, "--agent", "nobody", "--rate", "2")
         assert refused.returncode == 0, refused.stdout + refused.stderr
-        term.wait_for("the master's refusal", lambda s: "refused by sim" in s and re.search(r"got\s+0\b", s) is not None)
+        term.wait_for("the master's refusal", lambda s: "refused by sim" in s and "nobody" in s)
         term.keys("q")
         assert term.exit_status() == 0
     finally:
