@@ -23,7 +23,7 @@ from ardoise.agents.geometry import leader_pose, rotation_error, toward
 from ardoise.bus import keys
 from ardoise.bus import messages as m
 from ardoise.errors import InvalidParameter
-from ardoise.sim.rotations import quat_to_matrix
+from ardoise.sim.model.rotations import quat_to_matrix
 
 
 class Attraction:

@@ -9,7 +9,7 @@ import numpy as np
 from ardoise.bus import keys
 from ardoise.bus import messages as m
 from ardoise.bus.keys import Key
-from ardoise.sim.rotations import quat_conjugate, quat_multiply
+from ardoise.sim.model.rotations import quat_conjugate, quat_multiply
 
 _SMALL = 1e-12
 

@@ -19,7 +19,7 @@ from ardoise.agents.base import Contribution, Snapshot
 from ardoise.agents.geometry import joint_request, joints_of
 from ardoise.bus import keys
 from ardoise.errors import InvalidParameter
-from ardoise.sim.models import build
+from ardoise.sim.model.models import build
 
 
 class HeadOrientation:

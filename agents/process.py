@@ -8,6 +8,7 @@ import sys
 from ardoise.agents.registry import build
 from ardoise.agents.runner import AgentRunner
 from ardoise.bus import process
+from ardoise.spec import launch as launchfile
 from ardoise.bus.blackboard import Bus
 from ardoise.bus.session import BusConfig
 from ardoise.errors import ArdoiseError
@@ -36,7 +37,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("name")
     args = p.parse_args(argv)
     process.setup_logging(args.log_level)
-    launch = process.read_launch(args.launch_json)
+    launch = launchfile.read_json(args.launch_json)
     entry = next((a for a in launch.spec.agents if a.name == args.name), None)
     if entry is None:
         log.error("no agent %r in %s; agents: %s", args.name, launch.source, ", ".join(a.name for a in launch.spec.agents))

@@ -27,10 +27,10 @@ from ardoise.agents.geometry import delta_descent, joints_of, leader_pose, plana
 from ardoise.bus import keys
 from ardoise.bus import messages as m
 from ardoise.errors import InvalidParameter
-from ardoise.sim.collision import CollisionWorld
-from ardoise.sim.models import build
-from ardoise.sim.skin import SkinCollision
-from ardoise.sim.rotations import quat_to_matrix, rotvec_to_matrix
+from ardoise.sim.geometry.collision import CollisionWorld
+from ardoise.sim.model.models import build
+from ardoise.sim.geometry.skin import SkinCollision
+from ardoise.sim.model.rotations import quat_to_matrix, rotvec_to_matrix
 
 _AXES = np.eye(3)
 

@@ -41,8 +41,8 @@ from ardoise.agents.geometry import joint_request, joints_of, rotation_error
 from ardoise.bus import keys
 from ardoise.bus import messages as m
 from ardoise.errors import InvalidParameter
-from ardoise.sim.models import build
-from ardoise.sim.rotations import quat_to_matrix
+from ardoise.sim.model.models import build
+from ardoise.sim.model.rotations import quat_to_matrix
 
 
 class RobotIK:

@@ -32,8 +32,8 @@ from ardoise.agents.geometry import delta_descent, joints_of, planar_request, tr
 from ardoise.bus import keys
 from ardoise.bus import messages as m
 from ardoise.errors import InvalidParameter
-from ardoise.sim.collision import fcl_geometry, fcl_transform, pair_distance
-from ardoise.sim.models import build
+from ardoise.sim.geometry.collision import fcl_geometry, fcl_transform, pair_distance
+from ardoise.sim.model.models import build
 
 MEMO = "cone_rad"  # the memo entry holding ε_c [rad]
 _Z = np.array([0.0, 0.0, 1.0])

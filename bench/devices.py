@@ -28,7 +28,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from ardoise.recordings.mcapfile import read  # noqa: E402
+from ardoise.bus.mcapfile import read  # noqa: E402
 from tests.integration.conftest import start_in_thread, write_launch  # noqa: E402
 
 

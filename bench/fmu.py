@@ -50,7 +50,7 @@ def _board(tau: float) -> dict[str, bytes]:
 
 
 def time_in_process(fmu: Path, ticks: int) -> list[float]:
-    from ardoise.sim.fmu import Slave, describe
+    from ardoise.sim.fmu.slave import Slave, describe
 
     s = Slave(describe(fmu), "joint", ["torque"], ["angle", "velocity"], {"inertia": 0.05}, 0.01)
     out = []
@@ -74,7 +74,7 @@ class _Entry:
 
 
 def time_worker(fmu: Path, ticks: int) -> list[float]:
-    from ardoise.sim.fmu_plant import Plant
+    from ardoise.sim.fmu.plant import Plant
 
     plant = Plant([_Entry(fmu)], tick_hz=100.0)
     boards = [_board(math.sin(t / 50.0)) for t in range(ticks)]  # encoded beforehand, as the sim has them
@@ -94,8 +94,9 @@ def time_worker(fmu: Path, ticks: int) -> list[float]:
 def time_runs(fmu: Path, ticks: int, folder: Path, repeat: int = 3) -> dict[str, float]:
     """The sim's run-loop time per tick [µs], without and with the FMU: the median of ``repeat``
     runs of each, alternated so that both see the same load."""
-    from ardoise.bus import launch as launchfile
-    from ardoise.bus import launcher
+    from ardoise.spec import launch as launchfile
+    from ardoise.launch.load import load as load_launch
+    from ardoise.launch import launcher
 
     folder.mkdir(parents=True, exist_ok=True)
     (folder / "scene.yaml").write_text(SCENE)
@@ -122,7 +123,7 @@ def time_runs(fmu: Path, ticks: int, folder: Path, repeat: int = 3) -> dict[str,
         for label, text in texts.items():
             path = folder / f"{label}.yaml"
             path.write_text(text)
-            result = launcher.run(launchfile.load(path), folder / "runs", quiet=True)
+            result = launcher.run(load_launch(path), folder / "runs", quiet=True)
             if result.code != 0 or result.outcome is None or result.loop_s is None:
                 raise SystemExit(f"the {label}-FMU run failed ({result.code}): {result.failures}")
             per_tick[label].append(result.loop_s / result.outcome.ticks * 1e6)

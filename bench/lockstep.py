@@ -38,9 +38,10 @@ from pathlib import Path
 import zenoh
 
 from ardoise.bus import codec, keys
-from ardoise.bus import launch as launchfile
+from ardoise.spec import launch as launchfile
+from ardoise.launch.load import load as load_launch
 from ardoise.bus import messages as m
-from ardoise.bus import launcher
+from ardoise.launch import launcher
 from ardoise.bus.session import BusConfig, free_port, zenoh_config
 
 REPLIER = textwrap.dedent(
@@ -335,7 +336,7 @@ def ardoise_lockstep(n: int, ticks: int, record: bool, out: Path, cpu: dict[str,
         f"run: bench\nmode: lockstep\nmax_ticks: {ticks}\nscene: scene.yaml\nstop_on_goal: false\n"
         f"agents:\n{agents}\nrecord: {{enabled: {'true' if record else 'false'}}}\n"
     )
-    launch = launchfile.load(folder / "launch.yaml")
+    launch = load_launch(folder / "launch.yaml")
     rec = out / f"{launch.run_id}.mcap" if record else None
     sampler = CpuSampler(lambda: _children_by_role(out))
     with sampler:

@@ -32,11 +32,12 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from ardoise.launch.load import load as load_launch
 from ardoise.bus import codec, keys  # noqa: E402
 from ardoise.bus import launch as launchfile  # noqa: E402
 from ardoise.bus import messages as m  # noqa: E402
 from ardoise.devices.sources import source_for  # noqa: E402
-from ardoise.sim.physics_world import PhysicsWorld  # noqa: E402
+from ardoise.sim.physics.world import PhysicsWorld  # noqa: E402
 from ardoise.sim.scene import load_scene  # noqa: E402
 
 STEP_TARGET_MS = 1.0
@@ -44,7 +45,7 @@ DRILL_TARGET_DEG = 0.5
 
 
 def scenario(name: str, **changes: object) -> tuple[PhysicsWorld, launchfile.Launch]:
-    launch = launchfile.load(ROOT / "scenarios" / name / "launch.yaml")
+    launch = load_launch(ROOT / "scenarios" / name / "launch.yaml")
     spec = launch.spec.physics
     if changes:
         import msgspec

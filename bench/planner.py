@@ -49,11 +49,12 @@ import numpy as np
 from ardoise.agents.registry import build
 from ardoise.agents.runner import snapshot_at, snapshot_keys
 from ardoise.bus import codec, keys
-from ardoise.bus import launch as launchfile
-from ardoise.bus import launcher
+from ardoise.spec import launch as launchfile
+from ardoise.launch.load import load as load_launch
+from ardoise.launch import launcher
 from ardoise.cli import scenario_path
 from ardoise.errors import ArdoiseError
-from ardoise.recordings.mcapfile import read
+from ardoise.bus.mcapfile import read
 from ardoise.sim.scene import read_scene
 
 BOTTLE_PREFIXES = ("trap", "oxygen")  # the oxygen-bottle scenarios and their variants
@@ -323,7 +324,7 @@ def main(argv: list[str] | None = None) -> int:
         p.error(f"--seeds: expected an integer >= 1, got {args.seeds}")
     names = args.scenarios.split(",") if args.scenarios else builtin_scenarios()
     try:
-        bases = {name: launchfile.load(scenario_path(name)) for name in names}
+        bases = {name: load_launch(scenario_path(name)) for name in names}
     except ArdoiseError as exc:
         print(f"planner: error: {exc}", file=sys.stderr)
         return 2

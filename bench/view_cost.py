@@ -30,8 +30,9 @@ from pathlib import Path
 
 import msgspec
 
-from ardoise.bus import launch as launchfile
-from ardoise.bus import launcher
+from ardoise.spec import launch as launchfile
+from ardoise.launch.load import load as load_launch
+from ardoise.launch import launcher
 from ardoise.cli import scenario_path
 
 TARGET_COST = 0.05  # the view may cost at most 5 % of the tick rate
@@ -39,7 +40,7 @@ TARGET_COST = 0.05  # the view may cost at most 5 % of the tick rate
 
 def one_run(scenario: str, ticks: int, view: bool, out: Path) -> tuple[float, str]:
     """(ticks per second, the view's summary line or "") of one lockstep run of ``scenario``."""
-    launch = launchfile.load(scenario_path(scenario))
+    launch = load_launch(scenario_path(scenario))
     spec = msgspec.structs.replace(launch.spec, mode="lockstep", max_ticks=ticks, stop_on_goal=False, record=msgspec.structs.replace(launch.spec.record, enabled=False))
     launch = msgspec.structs.replace(launch, spec=spec)
     result = launcher.run(launch, out, quiet=True, view=view)

@@ -206,7 +206,7 @@ class Bus:
         """The latest payload of every stored key of the run, or of the keys ``names`` (late join).
 
         Asking for named keys only is what a process with least-privilege access may do
-        (``bus/access.py``): it may query what it reads, not the whole run."""
+        (``launch/access.py``): it may query what it reads, not the whole run."""
         head = f"{keys.PREFIX}/{self.run}/"
         selectors = [f"{head}**"] if names is None else [head + n for n in names]
         return {name: (payload, writer) for name, payload, writer in self.query(selectors, timeout_s)}

@@ -58,7 +58,7 @@ class Key(Generic[M]):
 
 
 def is_launcher(writer: str) -> bool:
-    """The one-machine launcher, or a host's (``launcher-<host>``, bus/host_launch.py)."""
+    """The one-machine launcher, or a host's (``launcher-<host>``, launch/host_launch.py)."""
     return writer == LAUNCHER or (writer.startswith(LAUNCHER + "-") and " " not in writer and "/" not in writer)
 
 
@@ -129,7 +129,7 @@ DEVICE = KeyFamily("device/{}/sample", m.DeviceSample, deterministic=False)
 MOCAP = KeyFamily("device/{}/frame", m.MocapFrame, deterministic=False)
 AGENT_INFO = KeyFamily("agent/{}/info", m.AgentInfo, deterministic=False)
 RECORDER_ACK = Key("recorder/ack", m.RecorderAck, deterministic=False, writer=RECORDER)
-RUN_STOP = Key("run/stop", m.RunStop, deterministic=False, writer=LAUNCHER)  # a process is lost: end the run (bus/launcher.py)
+RUN_STOP = Key("run/stop", m.RunStop, deterministic=False, writer=LAUNCHER)  # a process is lost: end the run (launch/launcher.py)
 
 # --- diagnostics (wall-clock observations) ---
 REJECTED = KeyFamily("diag/rejected/{}", m.Rejection, deterministic=False)

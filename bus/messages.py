@@ -69,10 +69,10 @@ class Mesh(msgspec.Struct, frozen=True, tag="mesh", forbid_unknown_fields=True):
 
 
 class Articulated(msgspec.Struct, frozen=True, tag="articulated", forbid_unknown_fields=True):
-    """A kinematic chain from a model every process builds the same way (``sim/models.py``):
+    """A kinematic chain from a model every process builds the same way (``sim/model/models.py``):
     ``manikin`` (the virtual human), ``manikin_bottle`` (holding an oxygen bottle in its right
     hand) or ``mobile_manipulator`` (a UR5 on a mobile base); the physics mode's manikins are
-    ``humanoid`` and ``sample_humanoid`` (``sim/humanoid.py``, driven by the launch file's ``physics:``).
+    ``humanoid`` and ``sample_humanoid`` (``sim/model/humanoid.py``, driven by the launch file's ``physics:``).
     The body's pose is where its planar base starts; its collision skin is the model's."""
 
     model: str
@@ -116,7 +116,7 @@ class Target(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
 
 
 class Guide(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
-    """A passive virtual guide of the physics mode (a mechanical analogy, ``sim/guides.py``):
+    """A passive virtual guide of the physics mode (a mechanical analogy, ``sim/physics/guides.py``):
     ``prismatic`` leaves ``frame`` (a tool) one degree of freedom along ``axis`` through
     ``origin``; ``orientation`` points the tool's ``lamp_axis`` at ``spot`` and leaves its
     translations free. Gains: [N/m, N·m/rad] and [N·s/m, N·m·s/rad]."""
@@ -446,7 +446,7 @@ class LogLine(Message, frozen=True, tag="LogLine/1"):
 
 
 
-# --- the plant as FMUs (sim/fmu_plant.py) ----------------------------------------
+# --- the plant as FMUs (sim/fmu/plant.py) ----------------------------------------
 
 
 class FmuOutputs(Message, frozen=True, tag="FmuOutputs/1"):

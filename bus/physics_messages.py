@@ -39,7 +39,7 @@ class GuideState(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
 
 
 class Energy(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
-    """The passivity ledger since tick 0 [J] (``sim/guides.py``: EnergyLedger)."""
+    """The passivity ledger since tick 0 [J] (``sim/physics/guides.py``: EnergyLedger)."""
 
     supplied_j: float  # by the targets' motion, the constraints and the guide switches
     stored_j: float  # in the springs (and the kinetic energy, second order)

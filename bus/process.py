@@ -8,10 +8,33 @@ import logging
 import signal
 import sys
 from collections.abc import Callable
-from pathlib import Path
-
-from ardoise.bus import launch as launchfile
 from ardoise.bus.session import add_bus_flags, bus_from_args
+
+
+# A run's exit statuses, shared by the sim (which exits with them) and the launcher (which reports them)
+EXIT_FAILED = 1
+EXIT_INPUT = 2
+EXIT_ABORTED = 3  # also the sim's own exit code for a run it aborted (sim/process.py)
+EXIT_NO_GOAL = 4
+EXIT_INTERRUPTED = 130
+STOP_LEVEL = "STOP"  # the level of the sim's diag/log/sim line that says why it ended its run early
+
+
+def describe_exit(code: int) -> str:
+    if code < 0:
+        try:
+            return f"killed by {signal.Signals(-code).name}"
+        except ValueError:
+            return f"killed by signal {-code}"
+    return f"exit code {code}"
+
+
+def exit_status(code: int | None) -> int:
+    """A child's return code as an exit status: a signal N (Popen's -N) is 128 + N, as a
+    shell reports it (``sys.exit(-9)`` would exit 247); None (no status) is 1."""
+    if code is None:
+        return 1
+    return 128 - code if code < 0 else code
 
 
 def parser(prog: str, description: str) -> argparse.ArgumentParser:
@@ -38,10 +61,6 @@ def settle() -> None:
     gc.set_threshold(50_000, 50, 100)
 
 
-def read_launch(path: str) -> launchfile.Launch:
-    return launchfile.from_json(Path(path).read_bytes())
-
-
 def on_signals(stop: Callable[[], None]) -> None:
     """Call ``stop`` on SIGINT and SIGTERM (the launcher's way to end a run)."""
 
@@ -52,4 +71,4 @@ def on_signals(stop: Callable[[], None]) -> None:
     signal.signal(signal.SIGTERM, handler)
 
 
-__all__ = ["parser", "setup_logging", "read_launch", "on_signals", "bus_from_args"]
+__all__ = ["describe_exit", "exit_status", "parser", "setup_logging", "on_signals", "bus_from_args"]

@@ -64,13 +64,14 @@ def _print_outcome(result, out, report: list[str] | None = None) -> None:
 
 
 def cmd_launch(args: argparse.Namespace) -> int:
-    from ardoise.bus import launch as launchfile
-    from ardoise.bus import launcher
+    from ardoise.spec import launch as launchfile
+    from ardoise.launch.load import load as load_launch
+    from ardoise.launch import launcher
 
     from ardoise.sim.scene import load_scene
 
     path = scenario_path(args.file)
-    launch = launchfile.load(path)
+    launch = load_launch(path)
     load_scene(launch.spec.scene)  # a broken scene fails here, before any process starts
     overrides = {}
     if args.max_ticks is not None:
@@ -112,7 +113,7 @@ def _write_report(result) -> list[str]:
     if result.recording is None or not Path(result.recording).is_file():
         return []
     try:
-        from ardoise.recordings.report import write
+        from ardoise.recordings.report.scenario import write
 
         files = write(result.recording, wall_s=result.loop_s, wall_source="the run loop, tick 0 to the outcome as the launcher saw them on the bus (not in the recording)")
     except Exception as exc:  # noqa: BLE001 - the report must not change the run's exit code
@@ -123,12 +124,12 @@ def _write_report(result) -> list[str]:
 def _physics_report(recording) -> list[str]:
     """The physics mode's figures beside the recording, when it has world/physics (an error is printed, never raised)."""
     from ardoise.bus import keys
-    from ardoise.recordings.mcapfile import read
+    from ardoise.bus.mcapfile import read
 
     try:
         if not read(recording).topic(keys.PHYSICS.name):
             return []
-        from ardoise.recordings import physics_report
+        from ardoise.recordings.report import physics as physics_report
 
         files = physics_report.write([recording])
     except Exception as exc:  # noqa: BLE001 - the report must not change the run's exit code
@@ -137,10 +138,10 @@ def _physics_report(recording) -> list[str]:
 
 
 def cmd_physics_report(args: argparse.Namespace) -> int:
-    from ardoise.recordings.mcapfile import recording_path
+    from ardoise.bus.mcapfile import recording_path
 
     paths = [recording_path(f) for f in args.files]  # a directory or a missing file: said before the heavy imports
-    from ardoise.recordings import physics_report
+    from ardoise.recordings.report import physics as physics_report
 
     files = physics_report.write(paths, out_dir=args.out)
     print(f"report      {files.json}\nfigure      {files.png}")
@@ -151,10 +152,10 @@ def cmd_physics_report(args: argparse.Namespace) -> int:
 
 
 def cmd_report(args: argparse.Namespace) -> int:
-    from ardoise.recordings.mcapfile import recording_path
+    from ardoise.bus.mcapfile import recording_path
 
     path = recording_path(args.file)
-    from ardoise.recordings.report import write
+    from ardoise.recordings.report.scenario import write
 
     files = write(path, out_dir=args.out, fov_half_angle_deg=args.fov)
     print("\n".join([f"report      {files.json}", f"figure      {files.png}", *files.report.lines()]))
@@ -163,7 +164,7 @@ def cmd_report(args: argparse.Namespace) -> int:
 
 def cmd_info(args: argparse.Namespace) -> int:
     from ardoise.recordings.info import info
-    from ardoise.recordings.mcapfile import read, recording_path
+    from ardoise.bus.mcapfile import read, recording_path
 
     i = info(read(recording_path(args.file)))
     if args.json:
@@ -174,7 +175,7 @@ def cmd_info(args: argparse.Namespace) -> int:
 
 
 def cmd_repair(args: argparse.Namespace) -> int:
-    from ardoise.recordings.mcapfile import recording_path
+    from ardoise.bus.mcapfile import recording_path
     from ardoise.recordings.repair import repair
 
     print("\n".join(repair(recording_path(args.file), args.out, force=args.force).lines()))
@@ -182,10 +183,10 @@ def cmd_repair(args: argparse.Namespace) -> int:
 
 
 def cmd_certs(args: argparse.Namespace) -> int:
-    from ardoise.bus import access, security
-    from ardoise.bus import launch as launchfile
+    from ardoise.launch import access, security
+    from ardoise.spec import launch as launchfile
 
-    launch = launchfile.load(scenario_path(args.file))
+    launch = load_launch(scenario_path(args.file))
     out = Path(args.out) if args.out else security.certs_dir(launch)
     users = list(access.of_launch(launch))
     files = security.generate(launch, out, users, days=args.days)
@@ -194,7 +195,7 @@ def cmd_certs(args: argparse.Namespace) -> int:
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
-    from ardoise.recordings.mcapfile import recording_path
+    from ardoise.bus.mcapfile import recording_path
 
     path = recording_path(args.file)  # before the bus is imported
     from ardoise.recordings import replay
@@ -229,7 +230,7 @@ def cmd_control(args: argparse.Namespace) -> int:
 def cmd_view(args: argparse.Namespace) -> int:
     """A recording (every tick) or a live run (rate-limited) in Rerun: an .rrd and/or a viewer."""
     if args.file:
-        from ardoise.recordings.mcapfile import recording_path
+        from ardoise.bus.mcapfile import recording_path
 
         recording_path(args.file)  # a directory or a missing file: said before anything else
         from ardoise.recordings.view import from_recording
@@ -254,7 +255,7 @@ def cmd_view(args: argparse.Namespace) -> int:
 
 
 def _seed(text: str) -> int:
-    from ardoise.bus.limits import SEED
+    from ardoise.spec.limits import SEED
 
     try:
         value = int(text)
@@ -268,9 +269,9 @@ def _seed(text: str) -> int:
 
 
 def _number(name: str, lo: float | None = None, hi: float | None = None, **kw):  # type: ignore[no-untyped-def]
-    """An argparse type: a number in a range of bus/limits.py (``name``), or in ``lo``..``hi``;
+    """An argparse type: a number in a range of core/spec/limits.py (``name``), or in ``lo``..``hi``;
     a refusal says what was expected and what arrived, on one line."""
-    from ardoise.bus import limits
+    from ardoise.spec import limits
 
     r = getattr(limits, name) if lo is None else limits.Range(lo, hi, **kw)
 

@@ -34,12 +34,12 @@ import msgspec
 import numpy as np
 from numpy.typing import NDArray
 
-from ardoise.bus.specfile import convert, parse_yaml, spec_error
+from ardoise.spec.loader import convert, parse_yaml, spec_error
 from ardoise.devices.bvh import BvhClip
 from ardoise.devices.c3d import MarkerClip
 from ardoise.devices.mocap_errors import MocapError
 from ardoise.errors import SpecError
-from ardoise.sim.rotations import matrix_to_quat
+from ardoise.sim.model.rotations import matrix_to_quat
 
 Vec3 = tuple[float, float, float]
 

@@ -16,7 +16,7 @@ from collections.abc import Callable
 import numpy as np
 
 from ardoise.bus import messages as m
-from ardoise.bus.launch import DeviceEntry
+from ardoise.spec.launch import DeviceEntry
 from ardoise.errors import SpecError
 
 

@@ -46,7 +46,7 @@ class RecordingPlayer:
     """
 
     def __init__(self, path: str | Path, source: str) -> None:
-        from ardoise.recordings.mcapfile import read
+        from ardoise.bus.mcapfile import read
 
         rec = read(path)
         self.samples: list[m.DeviceSample | m.MocapFrame] = []

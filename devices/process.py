@@ -10,7 +10,7 @@ from ardoise.devices.sources import button_actions, source_for
 def main(argv: list[str] | None = None) -> int:
     import logging
 
-    from ardoise.bus import launch as launchfile
+    from ardoise.spec import launch as launchfile
     from ardoise.bus import process
     from ardoise.errors import ArdoiseError
 
@@ -19,7 +19,7 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     process.setup_logging(args.log_level)
     log = logging.getLogger("ardoise.device")
-    launch = process.read_launch(args.launch_json)
+    launch = launchfile.read_json(args.launch_json)
     entry = next((d for d in launch.spec.devices if d.name == args.name), None)
     if entry is None:
         log.error("no device %r in %s", args.name, launch.source)

@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from ardoise.bus import messages as m
-from ardoise.bus.launch import DeviceEntry
+from ardoise.spec.launch import DeviceEntry
 from ardoise.devices.live import HidLive, NatNetLive, SpacenavLive
 from ardoise.devices.players import RecordingPlayer, TrackPlayer
 from ardoise.devices.shaping import ButtonMap, Shaping

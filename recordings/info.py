@@ -7,7 +7,7 @@ from collections import Counter
 from dataclasses import dataclass
 
 from ardoise.bus import codec, keys
-from ardoise.recordings.mcapfile import Recording
+from ardoise.bus.mcapfile import Recording
 
 
 @dataclass(frozen=True)

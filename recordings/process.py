@@ -9,11 +9,11 @@ import sys
 from importlib import metadata
 from pathlib import Path
 
-from ardoise.bus import launch as launchfile
+from ardoise.spec import launch as launchfile
 from ardoise.bus import process
 from ardoise.bus.blackboard import Bus
 from ardoise.bus.session import BusConfig
-from ardoise.recordings.mcapfile import McapSink
+from ardoise.bus.mcapfile import McapSink
 from ardoise.recordings.recorder import Recorder
 
 log = logging.getLogger("ardoise.recorder")
@@ -82,7 +82,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--replay-of", default="")
     args = p.parse_args(argv)
     process.setup_logging(args.log_level)
-    launch = process.read_launch(args.launch_json)
+    launch = launchfile.read_json(args.launch_json)
     return run(process.bus_from_args(args), launch, Path(args.out), args.replay_of)
 
 

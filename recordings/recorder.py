@@ -30,7 +30,7 @@ from ardoise.bus import codec, keys, windows
 from ardoise.bus import messages as m
 from ardoise.bus.blackboard import Bus
 from ardoise.errors import DecodeError
-from ardoise.recordings.mcapfile import McapSink
+from ardoise.bus.mcapfile import McapSink
 
 log = logging.getLogger(__name__)
 

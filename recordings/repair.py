@@ -24,8 +24,8 @@ from mcap.records import Channel, Header, Message, Metadata, Schema
 from mcap.writer import CompressionType, Writer
 
 from ardoise.bus import codec, keys
-from ardoise.recordings.mcapfile import PROFILE, RUN_METADATA, SUMMARY_METADATA
-from ardoise.recordings.mcapscan import Damage, RecordingError, Scan, scan
+from ardoise.bus.mcapfile import PROFILE, RUN_METADATA, SUMMARY_METADATA
+from ardoise.bus.mcapscan import Damage, RecordingError, Scan, scan
 
 
 @dataclass(frozen=True)

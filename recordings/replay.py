@@ -14,12 +14,12 @@ from pathlib import Path
 import msgspec
 
 from ardoise.bus import codec, keys
-from ardoise.bus import launch as launchfile
-from ardoise.bus import launcher
+from ardoise.spec import launch as launchfile
+from ardoise.launch import launcher
 from ardoise.bus.blackboard import Bus
 from ardoise.bus.session import BusConfig
-from ardoise.recordings.mcapfile import RecordingError, read
-from ardoise.recordings.schedule import schedule_of
+from ardoise.bus.mcapfile import RecordingError, read
+from ardoise.sim.schedule import schedule_of
 from ardoise.recordings.verify import Verdict, compare
 
 

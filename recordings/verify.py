@@ -12,7 +12,7 @@ from collections import defaultdict
 from dataclasses import dataclass
 
 from ardoise.bus import codec, keys
-from ardoise.recordings.mcapfile import Recording
+from ardoise.bus.mcapfile import Recording
 
 
 @dataclass(frozen=True)

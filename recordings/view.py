@@ -46,7 +46,7 @@ TARGET_COLOUR = (40, 200, 80, 255)
 
 
 def _quat_of_matrix(r: np.ndarray) -> list[float]:
-    from ardoise.sim.rotations import matrix_to_quat
+    from ardoise.sim.model.rotations import matrix_to_quat
 
     return [float(c) for c in matrix_to_quat(r)]
 
@@ -143,7 +143,7 @@ class SceneView:
             colour = STATIC_COLOUR if b.static else MOVING_COLOUR
             s = b.shape
             if isinstance(s, m.Articulated):
-                from ardoise.sim import models
+                from ardoise.sim.model import models
 
                 self.models[b.name] = models.of(s)
                 continue
@@ -323,7 +323,7 @@ def from_recording(path, rrd, application: str = "ardoise") -> SceneView:  # typ
     """Log every message of recording ``path`` into the ``.rrd`` file ``rrd``; the view, for its counts."""
     from pathlib import Path
 
-    from ardoise.recordings.mcapfile import read
+    from ardoise.bus.mcapfile import read
 
     r = read(path)
     rec = recording_stream(application, r.run.get("run_id", Path(path).stem))

@@ -18,7 +18,7 @@ import msgspec
 
 from ardoise.bus import codec, keys, windows
 from ardoise.bus import messages as m
-from ardoise.bus.tick import ReplaySchedule, apply_request
+from ardoise.sim.tick import ReplaySchedule, apply_request
 from ardoise.sim.inbox import Slot
 from ardoise.sim.world_model import WorldModel
 

@@ -33,9 +33,9 @@ import msgspec
 from ardoise.bus import codec, keys
 from ardoise.bus import messages as m
 from ardoise.bus.blackboard import Bus, Store
-from ardoise.bus.tick import Barrier, ReplaySchedule, combine, due_agents
+from ardoise.sim.tick import Barrier, ReplaySchedule, combine, due_agents
 from ardoise.errors import ArdoiseError, DecodeError
-from ardoise.sim.fmu_plant import FmuFailure, Plant
+from ardoise.sim.fmu.plant import FmuFailure, Plant
 from ardoise.sim.inbox import Inbox, Slot
 from ardoise.sim.inputs import LiveInputs, RecordedInputs
 from ardoise.sim.journal import Journal
@@ -107,7 +107,7 @@ class Master:
         self.inputs: LiveInputs | RecordedInputs = (
             RecordedInputs(schedule) if schedule is not None else LiveInputs(config.devices, config.max_ticks, config.stop_on_goal, self._reject)
         )
-        self.plant = plant  # FMUs: sent their step when a tick opens, collected when it closes (sim/fmu_plant.py)
+        self.plant = plant  # FMUs: sent their step when a tick opens, collected when it closes (sim/fmu/plant.py)
         self._plant_out: list[m.FmuOutputs] = list(plant.initial) if plant is not None else []
         self.clock = clock
         self.store = Store(bus)

@@ -42,10 +42,10 @@ import numpy as np
 import trimesh
 
 from ardoise.bus.messages import Articulated, Body, Box, Cylinder, Guide, Mesh, Pose, Scene, Shape, Sphere, Target
-from ardoise.bus.physics_spec import GuideEntry, check_guides
-from ardoise.bus.specfile import load, spec_error
+from ardoise.spec.physics import GuideEntry, check_guides
+from ardoise.spec.loader import load, spec_error
 from ardoise.errors import SpecError
-from ardoise.sim.rotations import rpy_to_quat
+from ardoise.sim.model.rotations import rpy_to_quat
 from ardoise.sim.start import NO_JITTER, StartJitter, jitter_start
 
 Vec3 = tuple[float, float, float]
@@ -77,7 +77,7 @@ class MeshSpec(_Spec, frozen=True, tag_field="type", tag="mesh"):
 
 
 class ArticulatedSpec(_Spec, frozen=True, tag_field="type", tag="articulated"):
-    model: str  # manikin | manikin_bottle | mobile_manipulator (sim/models.py)
+    model: str  # manikin | manikin_bottle | mobile_manipulator (sim/model/models.py)
     posture_deg: dict[str, float] = {}  # starting joint angles by joint name [deg]; the others neutral
     head_limits_deg: tuple[float, float, float, float] | None = None  # manikin: flexion, extension, lateral bending, axial rotation [deg]
 
@@ -110,7 +110,7 @@ class SceneSpec(_Spec, frozen=True):
     bodies: list[BodySpec]
     target: TargetSpec
     start_jitter: StartJitter = NO_JITTER
-    guides: list[GuideEntry] = []  # passive virtual guides (physics mode), see bus/physics_spec.py
+    guides: list[GuideEntry] = []  # passive virtual guides (physics mode), see core/spec/physics.py
 
 
 class SceneFile(NamedTuple):
@@ -219,9 +219,9 @@ class _Checker:
             self.positive(path + ("radius",), spec.radius, "radius [m]")
             return Sphere(radius=spec.radius)
         if isinstance(spec, ArticulatedSpec):
-            from ardoise.sim.models import MODELS
+            from ardoise.sim.model.models import MODELS
 
-            from ardoise.sim.humanoid import PHYSICAL_MODELS
+            from ardoise.sim.model.humanoid import PHYSICAL_MODELS
 
             if spec.model in PHYSICAL_MODELS:  # the physics mode's manikin (its posture is the launch file's physics.posture)
                 if spec.posture_deg:
@@ -243,7 +243,7 @@ class _Checker:
         """The starting joint angles [rad], checked against the model's joints and limits."""
         if not spec.posture_deg:
             return {}
-        from ardoise.sim.models import build
+        from ardoise.sim.model.models import build
 
         model = build(spec.model, tuple(spec.head_limits_deg) if spec.head_limits_deg is not None else None)
         index = {n: i for i, n in enumerate(model.names)}
@@ -325,8 +325,8 @@ class _Checker:
         if spec.frame:
             if not articulated:
                 raise self.error(("target", "frame"), f"a goal frame needs an articulated leader; `{leader.name}` is rigid")
-            from ardoise.sim.humanoid import PHYSICAL_MODELS
-            from ardoise.sim.models import build
+            from ardoise.sim.model.humanoid import PHYSICAL_MODELS
+            from ardoise.sim.model.models import build
 
             if leader.shape.model in PHYSICAL_MODELS:
                 return  # its frames include the launch file's tools: the physics world checks the name

@@ -34,7 +34,7 @@ import numpy as np
 
 from ardoise.bus.messages import Pose, Scene
 from ardoise.errors import InvalidParameter
-from ardoise.sim.rotations import normalise, quat_multiply, rpy_to_quat
+from ardoise.sim.model.rotations import normalise, quat_multiply, rpy_to_quat
 
 Vec3 = tuple[float, float, float]
 

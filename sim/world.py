@@ -14,13 +14,13 @@ import numpy as np
 
 from ardoise.bus import keys
 from ardoise.bus import messages as m
-from ardoise.bus.tick import Displacement, JointDisplacement
-from ardoise.sim.articulation import Articulation
-from ardoise.sim.collision import CollisionWorld
-from ardoise.sim.models import of as model_of
-from ardoise.sim.skin import SkinCollision
+from ardoise.sim.tick import Displacement, JointDisplacement
+from ardoise.sim.model.articulation import Articulation
+from ardoise.sim.geometry.collision import CollisionWorld
+from ardoise.sim.model.models import of as model_of
+from ardoise.sim.geometry.skin import SkinCollision
 from ardoise.sim.world_model import WorldModel
-from ardoise.sim.rotations import angle_between_quats, normalise, quat_multiply, rotvec_to_quat
+from ardoise.sim.model.rotations import angle_between_quats, normalise, quat_multiply, rotvec_to_quat
 
 
 class World(WorldModel):
@@ -168,7 +168,7 @@ class World(WorldModel):
         if art is None:
             return []
         if self._sightline is None:
-            from ardoise.sim.sightline import Sightline
+            from ardoise.sim.geometry.sightline import Sightline
 
             self._sightline = Sightline(self.scene)
         eye = art.body.sight(art.q).position

@@ -5,7 +5,7 @@
 #   sim (physics: 42-DOF manikin, drill and lamp, guides drill_axis and lamp_spot, 1 kHz steps)
 #       ──world/joints, world/physics (drill axis error, guide energies), world/feasibility──▶ recorder
 #
-# The drill's guide is a prismatic virtual mechanism (sim/guides.py): it leaves the operator only
+# The drill's guide is a prismatic virtual mechanism (sim/physics/guides.py): it leaves the operator only
 # the push along the hole's axis; the lamp's guide aims it at the spot and leaves its position free.
 run: drilling
 mode: lockstep

@@ -11,7 +11,7 @@ bodies:
     position: [0.0, 0.0, 0.0]
     static: false
 target: {position: [0.607, -0.21, 1.116], rpy: [0, 90, 0], tolerance_m: 0.02, tolerance_rad: .inf, frame: drill}
-# The passive virtual guides (sim/guides.py), switchable at run time; the drill and the lamp are
+# The passive virtual guides (sim/physics/guides.py), switchable at run time; the drill and the lamp are
 # the tools of the launch file's physics section.
 guides:
   - {name: drill_axis, kind: prismatic, frame: drill, axis: [1, 0, 0], tool_axis: [0, 0, 1], stiffness: [2000, 200], damping: [200, 20]}

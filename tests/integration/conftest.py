@@ -16,8 +16,9 @@ from pathlib import Path
 
 import pytest
 
-from ardoise.bus import launch as launchfile
-from ardoise.bus import launcher
+from ardoise.spec import launch as launchfile
+from ardoise.launch.load import load as load_launch
+from ardoise.launch import launcher
 from ardoise.bus.session import free_port
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -68,7 +69,7 @@ def run_scenario(tmp_path: Path, launch: str | Path, *extra: str) -> tuple[dict,
     """``ardoise run <launch>`` recorded under ``tmp_path``: (its run/outcome, the recording, stdout)."""
     import json
 
-    from ardoise.recordings.mcapfile import read
+    from ardoise.bus.mcapfile import read
 
     rec = tmp_path / "run.mcap"
     p = cli("run", str(launch), "--out", str(tmp_path / "runs"), "--record", str(rec), "--quiet", *extra)
@@ -123,7 +124,7 @@ class Running:
 def start_in_thread(path: Path, out: Path, recording: Path | None = None) -> Running:
     """Launch in a background thread of the test, on a known endpoint and run id."""
     endpoint = f"tcp/127.0.0.1:{free_port()}"
-    launch = launchfile.load(path)
+    launch = load_launch(path)
     from ardoise.bus.session import BusConfig
     import msgspec
 

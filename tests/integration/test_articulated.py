@@ -10,8 +10,8 @@ import json
 import math
 from pathlib import Path
 
-from ardoise.recordings.mcapfile import read
-from ardoise.sim.models import build
+from ardoise.bus.mcapfile import read
+from ardoise.sim.model.models import build
 
 from .conftest import MANIKIN_ROOM, cli, write_launch
 
@@ -21,7 +21,7 @@ LOOK = """
 from ardoise.agents.base import Contribution
 from ardoise.bus import keys
 from ardoise.bus import messages as m
-from ardoise.sim.models import build
+from ardoise.sim.model.models import build
 
 
 class LookLeft:

@@ -14,7 +14,7 @@ from pathlib import Path
 import zenoh
 
 from ardoise.bus.session import BusConfig, zenoh_config
-from ardoise.recordings.mcapfile import read
+from ardoise.bus.mcapfile import read
 
 from ..fakes.spacenavd import FakeSpacenavd
 from .conftest import ROOT, cli, start_in_thread, write_launch

@@ -22,7 +22,7 @@ import zenoh
 
 from ardoise.bus import codec, keys
 from ardoise.bus.session import BusConfig, zenoh_config
-from ardoise.recordings.mcapfile import read
+from ardoise.bus.mcapfile import read
 
 from .conftest import cli, start_in_thread, write_launch
 
@@ -170,7 +170,7 @@ def _worker_pids(run_id: str) -> list[int]:
             argv = Path(f"/proc/{entry}/cmdline").read_bytes().split(b"\0")
         except OSError:
             continue
-        if b"ardoise.sim.fmu_worker" in argv and run_id.encode() in argv:
+        if b"ardoise.sim.fmu.worker" in argv and run_id.encode() in argv:
             pids.append(int(entry))
     return pids
 

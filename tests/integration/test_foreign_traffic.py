@@ -20,10 +20,11 @@ import msgspec
 import pytest
 
 from ardoise.bus import keys
-from ardoise.bus import launch as launchfile
-from ardoise.bus import launcher
+from ardoise.spec import launch as launchfile
+from ardoise.launch.load import load as load_launch
+from ardoise.launch import launcher
 from ardoise.bus.session import BusConfig, free_port
-from ardoise.recordings.mcapfile import read
+from ardoise.bus.mcapfile import read
 from ardoise.recordings.verify import compare
 
 from ..fakes.intruder import Intruder
@@ -90,7 +91,7 @@ def rejections(path: Path) -> list[dict]:
 def trap(tmp_path_factory: pytest.TempPathFactory) -> tuple[launchfile.Launch, Path]:
     """The trap scenario for 600 ticks (goal or not), and its undisturbed recording."""
     tmp = tmp_path_factory.mktemp("trap")
-    launch = launchfile.load(scenario_variant(tmp, "trap", max_ticks=600, stop_on_goal=False))
+    launch = load_launch(scenario_variant(tmp, "trap", max_ticks=600, stop_on_goal=False))
     rec = tmp / "clean.mcap"
     result, _ = run_attacked(launch, tmp / "runs", rec, attack=False)
     assert result.code == 0, result.failures
@@ -137,7 +138,7 @@ def test_replay_under_foreign_traffic_reproduces_the_recording(trap: tuple[launc
 
 def test_realtime_under_foreign_traffic_loses_no_tick(tmp_path: Path) -> None:
     """A realtime run under the same traffic ends on its own, complete: every tick recorded once."""
-    launch = launchfile.load(scenario_variant(tmp_path, "trap", max_ticks=400, stop_on_goal=False, mode="realtime", tick_hz=100))
+    launch = load_launch(scenario_variant(tmp_path, "trap", max_ticks=400, stop_on_goal=False, mode="realtime", tick_hz=100))
     rec = tmp_path / "rt.mcap"
     result, _ = run_attacked(launch, tmp_path / "runs", rec)
     assert result.code == 0, result.failures

@@ -3,7 +3,7 @@
     host a: router, sim, recorder, operator ══ TLS ══ host b: router, repulsion, attraction, spacemouse
 
 Secured, every message between the hosts crosses the routers' link; unsecured, the processes of
-both hosts are peers of one mesh (``bus/hosts.py``), linked directly.
+both hosts are peers of one mesh (``launch/hosts.py``), linked directly.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 
-from ardoise.recordings.mcapfile import read
+from ardoise.bus.mcapfile import read
 from tests.integration.conftest import TRAP, cli, wait_for
 from tests.integration.netns import TwoHosts, launch_yaml, skip_reason
 

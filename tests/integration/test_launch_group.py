@@ -13,7 +13,7 @@ import sys
 import time
 from pathlib import Path
 
-from ardoise.recordings.mcapfile import read
+from ardoise.bus.mcapfile import read
 
 
 

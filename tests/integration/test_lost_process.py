@@ -24,7 +24,7 @@ import zenoh
 from ardoise.bus import codec, keys
 from ardoise.bus import messages as m
 from ardoise.bus.session import BusConfig, zenoh_config
-from ardoise.recordings.mcapfile import read
+from ardoise.bus.mcapfile import read
 
 from .conftest import start_in_thread, write_launch
 

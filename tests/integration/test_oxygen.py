@@ -11,8 +11,8 @@ from pathlib import Path
 
 
 from ardoise.bus import codec, keys
-from ardoise.recordings.mcapfile import read
-from ardoise.sim.models import build
+from ardoise.bus.mcapfile import read
+from ardoise.sim.model.models import build
 
 from .conftest import cli, run_scenario, scenario_variant
 

@@ -24,7 +24,7 @@ from pathlib import Path
 import pytest
 
 from ardoise.bus.session import free_port
-from ardoise.recordings.mcapfile import read
+from ardoise.bus.mcapfile import read
 
 from .conftest import ROOT, TRAP, cli, start_in_thread
 

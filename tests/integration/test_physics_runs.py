@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from ardoise.bus import codec, keys
-from ardoise.recordings.mcapfile import read
+from ardoise.bus.mcapfile import read
 
 from .conftest import cli
 

@@ -29,7 +29,7 @@ import zenoh
 from ardoise.bus import codec, keys
 from ardoise.bus.session import BusConfig, free_port, zenoh_config
 from ardoise.recordings.info import info
-from ardoise.recordings.mcapfile import read, scan
+from ardoise.bus.mcapfile import read, scan
 
 from .conftest import cli, write_launch
 

@@ -11,7 +11,7 @@ import json
 import math
 from pathlib import Path
 
-from ardoise.recordings.mcapfile import read
+from ardoise.bus.mcapfile import read
 
 from .conftest import MANIKIN_ROOM, cli, write_launch
 
@@ -23,7 +23,7 @@ NOD = """
 from ardoise.agents.base import Contribution
 from ardoise.bus import keys
 from ardoise.bus import messages as m
-from ardoise.sim.models import build
+from ardoise.sim.model.models import build
 
 
 class Nod:

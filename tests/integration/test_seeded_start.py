@@ -10,7 +10,7 @@ import json
 from pathlib import Path
 
 from ardoise.bus import codec, keys
-from ardoise.recordings.mcapfile import read
+from ardoise.bus.mcapfile import read
 from ardoise.sim.scene import load_scene
 
 from .conftest import TRAP, cli

@@ -12,7 +12,7 @@ from pathlib import Path
 import jsonschema
 from mcap.reader import make_reader
 
-from ardoise.recordings.mcapfile import read
+from ardoise.bus.mcapfile import read
 
 from .conftest import TRAP, cli
 

@@ -15,7 +15,7 @@ import pytest
 
 pytest.importorskip("rerun")
 
-from ardoise.recordings.mcapfile import read
+from ardoise.bus.mcapfile import read
 from ardoise.recordings.view import column_at, read_rrd
 
 from .conftest import cli, scenario_variant
@@ -59,7 +59,7 @@ def test_visibility_run_viewed_from_its_recording(tmp_path) -> None:
     for t, p in poses.items():
         assert np.allclose(logged[t][0], p["poses"]["manikin"]["position"], atol=1e-5), t
     # the skin has as many capsules as the model has capsule parts, at every tick with joints
-    from ardoise.sim import models
+    from ardoise.sim.model import models
 
     caps = column_at(e["/world/bodies/manikin/skin/capsules"], "Capsules3D:lengths")
     n = sum(type(g).__name__ == "Capsule" for g in models.build("manikin").part_geometries)

@@ -11,7 +11,7 @@ from pathlib import Path
 import yaml
 
 from ardoise.bus import codec, keys
-from ardoise.recordings.mcapfile import read
+from ardoise.bus.mcapfile import read
 
 from .conftest import SCENARIOS, cli, run_scenario, scenario_variant
 

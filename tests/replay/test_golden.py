@@ -13,7 +13,7 @@ import msgspec
 import pytest
 
 from ardoise.bus import keys
-from ardoise.recordings.mcapfile import read
+from ardoise.bus.mcapfile import read
 from ardoise.recordings.process import cpu
 
 from ..integration.conftest import cli

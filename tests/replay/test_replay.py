@@ -15,7 +15,7 @@ import zenoh
 from ardoise.bus import codec
 from ardoise.bus import messages as m
 from ardoise.bus.session import BusConfig, zenoh_config
-from ardoise.recordings.mcapfile import read
+from ardoise.bus.mcapfile import read
 
 from ..integration.conftest import TRAP, cli, start_in_thread, write_launch
 

@@ -19,10 +19,11 @@ import msgspec
 import numpy as np
 
 from ardoise.bus import codec, keys
-from ardoise.bus import launch as launchfile
+from ardoise.spec import launch as launchfile
+from ardoise.launch.load import load as load_launch
 from ardoise.bus import messages as m
-from ardoise.bus.physics_spec import PhysicsEntry
-from ardoise.sim.physics_world import PhysicsWorld
+from ardoise.spec.physics import PhysicsEntry
+from ardoise.sim.physics.world import PhysicsWorld
 from ardoise.sim.scene import load_scene
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -82,7 +83,7 @@ def drive(w: PhysicsWorld, ticks: int, points: Callable[[int], Mapping[str, Sequ
 
 def scenario_world(name: str, **changes: object) -> tuple[PhysicsWorld, launchfile.Launch]:
     """The physics world of a scenario's launch file (``changes`` replace fields of its physics section)."""
-    launch = launchfile.load(SCENARIOS / name / "launch.yaml")
+    launch = load_launch(SCENARIOS / name / "launch.yaml")
     spec = launch.spec.physics
     if changes:
         spec = msgspec.structs.replace(spec, **changes)

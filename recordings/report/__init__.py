@@ -1,0 +1,1 @@
+"""The outcome reports: scenario and physics reports, plots, measures."""

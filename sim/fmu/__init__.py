@@ -1,0 +1,1 @@
+"""FMUs as plant dynamics: the slave, the plant, its worker process, inputs and launch-file checks."""

@@ -1,0 +1,1 @@
+"""Collision, skins, sight lines and contact geometry."""

@@ -1,0 +1,171 @@
+"""Collision of an articulated body's skin against the rest of a scene (python-fcl).
+
+The skin is the model's collision parts (capsules, boxes) placed by forward
+kinematics at ``q``; the measure is the same as for a rigid leader
+(``collision.py``): penetration depth when touching, clearance when free.
+
+A broad phase of bounding spheres skips the exact distance of a (part,
+obstacle) pair that cannot be closer than a horizon: the repulsion agent only
+needs distances below its margin, and most parts are far from everything.
+"""
+
+from __future__ import annotations
+
+
+import math
+from collections.abc import Mapping
+
+import fcl
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ardoise.bus.messages import Articulated, Cylinder, Pose, Scene
+from ardoise.sim.geometry.collision import CollisionMeasure, fcl_geometry, fcl_transform, pair_distance, summarise
+from ardoise.sim.model.kinematics import KinematicBody
+
+
+class SkinCollision:
+    """The skin of ``body`` (the articulated body ``name`` of ``scene``) against every rigid body."""
+
+    def __init__(self, scene: Scene, name: str, body: KinematicBody) -> None:
+        self.body = body
+        self._others = []
+        self._shapes: dict[str, tuple[int, object, object]] = {}  # movable body -> (index, shape, pose now)
+        for b in scene.bodies:
+            if b.name == name or isinstance(b.shape, Articulated):
+                continue
+            geometry = fcl_geometry(b.shape)
+            obj = fcl.CollisionObject(geometry, fcl_transform(b.pose))
+            if not b.static:
+                self._shapes[b.name] = (len(self._others), b.shape, b.pose)
+            self._others.append((b.name, obj, isinstance(geometry, fcl.BVHModel), _bound(b.shape, b.pose)))
+        self._radii = np.array([_part_radius(g) for g in body.part_geometries], float)
+
+    def set_poses(self, poses: Mapping[str, Pose]) -> None:
+        """Place the scene's movable rigid bodies (moving obstacles) where ``poses`` says."""
+        for name, (i, shape, current) in self._shapes.items():
+            pose = poses.get(name)
+            if pose is None or pose == current:
+                continue
+            other, obj, surface, _bound_fn = self._others[i]
+            obj.setTransform(fcl_transform(pose))
+            self._others[i] = (other, obj, surface, _bound(shape, pose))
+            self._shapes[name] = (i, shape, pose)
+
+    def _pairs(self, q: ArrayLike, horizon_m: float):  # type: ignore[no-untyped-def]
+        skin = self.body.collision_objects(np.asarray(q, float))
+        centres = np.array([part.getTranslation() for _frame, part in skin], float)
+        for name, obj, surface, distance_to in self._others:
+            bounds = distance_to(centres) - self._radii
+            near = bounds <= horizon_m
+            for i in np.flatnonzero(near):
+                yield (name, *pair_distance(skin[i][1], obj, surface, True))
+            if not near.all():  # the others are farther than anything that matters: their best lower bound
+                yield name, float(bounds[~near].min()), False
+
+    def part_distances(
+        self, q: ArrayLike, horizon_m: float, parts: "list[int] | None" = None, pairs: "dict[int, list[int]] | None" = None, exact: bool = True
+    ) -> np.ndarray:
+        """For each skin part in ``parts`` (default all), its signed distance to the
+        nearest obstacle [m]: exact below ``horizon_m``, a lower bound above it.
+
+        ``pairs`` limits each part to the obstacles (indices) listed for it;
+        ``exact=False`` takes one GJK call per pair (see :func:`pair_distance`)."""
+        indices = list(range(len(self._radii))) if parts is None else list(parts)
+        objects = self.body.part_objects(np.asarray(q, float), indices)
+        if pairs is not None:
+            best = np.full(len(objects), math.inf)
+            for k, i in enumerate(indices):
+                for o in pairs.get(i, ()):
+                    _name, obj, surface, _bound = self._others[o]
+                    best[k] = min(best[k], pair_distance(objects[k], obj, surface, exact)[0])
+            return best
+        centres = np.array([o.getTranslation() for o in objects], float)
+        radii = self._radii[indices]
+        best = np.full(len(objects), math.inf)
+        for _name, obj, surface, distance_to in self._others:
+            bounds = distance_to(centres) - radii
+            for k in range(len(objects)):
+                if bounds[k] > horizon_m:
+                    best[k] = min(best[k], bounds[k])
+                else:
+                    best[k] = min(best[k], pair_distance(objects[k], obj, surface, exact)[0])
+        return best
+
+    def near_pairs(self, q: ArrayLike, horizon_m: float, within_m: float) -> tuple[np.ndarray, dict[int, list[int]]]:
+        """:meth:`part_distances` of every part, and for each part the obstacles
+        (indices) closer than ``within_m`` (at most ``horizon_m``)."""
+        objects = self.body.part_objects(np.asarray(q, float), range(len(self._radii)))
+        centres = np.array([o.getTranslation() for o in objects], float)
+        best = np.full(len(objects), math.inf)
+        near: dict[int, list[int]] = {}
+        for o, (_name, obj, surface, distance_to) in enumerate(self._others):
+            bounds = distance_to(centres) - self._radii
+            for k in range(len(objects)):
+                if bounds[k] > horizon_m:
+                    best[k] = min(best[k], bounds[k])
+                    continue
+                d = pair_distance(objects[k], obj, surface, True)[0]
+                best[k] = min(best[k], d)
+                if d <= within_m:
+                    near.setdefault(k, []).append(o)
+        return best, near
+
+    def measure(self, q: ArrayLike) -> CollisionMeasure:
+        """Exact: every pair's distance (the clearance reported to people is not a bound)."""
+        return summarise(self._pairs(q, math.inf))
+
+    def signed_distance(self, q: ArrayLike, horizon_m: float = math.inf) -> float:
+        """Clearance when free, minus the deepest penetration when touching [m].
+
+        With ``horizon_m``, pairs farther apart than it are not computed exactly:
+        the result is exact below the horizon and a lower bound above it.
+        """
+        r = summarise(self._pairs(q, horizon_m))
+        return -r.penetration_m if r.in_collision else r.clearance_m
+
+
+def _part_radius(geometry) -> float:  # type: ignore[no-untyped-def]
+    """Radius of a sphere around a skin part, centred at its origin [m]."""
+    if isinstance(geometry, fcl.Capsule):
+        return geometry.radius + geometry.lz / 2
+    if isinstance(geometry, fcl.Box):
+        return float(np.linalg.norm(geometry.side)) / 2
+    if isinstance(geometry, fcl.Cylinder):
+        return math.hypot(geometry.radius, geometry.lz / 2)
+    return math.inf  # unknown: never skipped
+
+
+def _bound(shape, pose):  # type: ignore[no-untyped-def]
+    """A function giving, for points (n, 3), lower bounds of their distances to the obstacle [m]:
+    exact for a box (each point clamped into it), through a bounding sphere otherwise."""
+    from ardoise.bus.messages import Box, Mesh, Sphere
+    from ardoise.sim.model.rotations import quat_to_matrix
+
+    centre = np.asarray(pose.position, float)
+    rotation = quat_to_matrix(pose.orientation)
+    if isinstance(shape, Box):
+        half = np.asarray(shape.size, float) / 2
+
+        def to_box(p: np.ndarray) -> np.ndarray:
+            local = (p - centre) @ rotation  # each row: rotation.T @ (p - centre)
+            return np.linalg.norm(local - np.clip(local, -half, half), axis=1)
+
+        return to_box
+    if isinstance(shape, Sphere):
+        radius = shape.radius
+    elif isinstance(shape, Cylinder):  # inside the capsule around its axis: distance to the axis segment
+        axis, h, r = rotation[:, 2], shape.length / 2, shape.radius
+
+        def to_cylinder(p: np.ndarray) -> np.ndarray:
+            t = np.clip((p - centre) @ axis, -h, h)
+            return np.linalg.norm(p - centre - t[:, None] * axis, axis=1) - r
+
+        return to_cylinder
+    elif isinstance(shape, Mesh) and shape.vertices:
+        v = np.asarray(shape.vertices, float) @ rotation.T + centre
+        centre = (v.min(axis=0) + v.max(axis=0)) / 2
+        radius = float(np.linalg.norm(v - centre, axis=1).max())
+    else:
+        return lambda p: np.full(len(p), -math.inf)  # unknown: never skipped
+    return lambda p: np.linalg.norm(p - centre, axis=1) - radius

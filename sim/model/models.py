@@ -1,0 +1,40 @@
+"""The articulated models a scene can name (``shape: {type: articulated, model: ...}``).
+
+Every process builds the same model from the same data (example-robot-data,
+offline), so a body's joint vector means the same thing everywhere.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+from ardoise.errors import InvalidParameter
+from ardoise.sim.model.kinematics import KinematicBody
+
+MODELS = ("manikin", "manikin_bottle", "mobile_manipulator")
+
+
+@lru_cache(maxsize=None)
+def build(name: str, head_limits_deg: tuple[float, float, float, float] | None = None) -> KinematicBody:
+    """The model called ``name`` (one instance per process: its FK cache is not thread-safe).
+
+    ``head_limits_deg`` (flexion, extension, lateral bending, axial rotation) replaces a
+    manikin's default ergonomic head limits (50, 60, 40, 70)."""
+    if head_limits_deg is not None and not name.startswith("manikin"):
+        raise InvalidParameter(f"head limits apply to the manikin models, not to {name!r}")
+    if name in ("manikin", "manikin_bottle"):  # manikin_bottle: holding an oxygen bottle in its right hand
+        from ardoise.sim.model.manikin import OXYGEN_BOTTLE, HeadLimits, Manikin
+
+        limits = HeadLimits.from_degrees(*head_limits_deg) if head_limits_deg is not None else None
+        return Manikin(head_limits=limits, carry=OXYGEN_BOTTLE if name == "manikin_bottle" else None)
+    if name == "mobile_manipulator":
+        from ardoise.sim.model.robot import MobileManipulator
+
+        return MobileManipulator()
+    raise InvalidParameter(f"unknown articulated model {name!r}; expected one of {', '.join(MODELS)}")
+
+
+def of(shape) -> KinematicBody:  # type: ignore[no-untyped-def]
+    """The model of an ``Articulated`` scene shape, with its head limits."""
+    limits = tuple(shape.head_limits_deg) if shape.head_limits_deg is not None else None
+    return build(shape.model, limits)

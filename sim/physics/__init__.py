@@ -1,0 +1,1 @@
+"""The physical manikin: engine, world, configuration, dynamics, control, constraints, LCP, guides, retargeting."""

@@ -1,0 +1,176 @@
+"""One physics step of the manikin: control, then constraints, then integration (paper, Figure 12).
+
+::
+
+    targets, guides ──▶ TaskController (eq. 5–6) ──v_des, H──▶ UnilateralSolver (QP) ──v──▶ q ⊕ v·dt
+                                 skin contacts (environment, self) ──┘      (joint limits inside)
+
+* ``order=1`` (the paper's model, ``B_a q̇ = Γ``): ``v_des`` solves equation (6) at q;
+  with ``scheme="rkmk4"`` it is the mean velocity of an RKMK4 step of the unconstrained
+  closed loop (``log(q₀⁻¹ q₁)/dt``), with ``"euler"`` equation (6) itself.
+* ``order=2`` (``A q̈ + C q̇ + G + B_a q̇ = Γ``): semi-implicit Euler with the dampers
+  implicit, ``(A/dt + B_a + ΣJᵀB_cJ) v₁ = A v₀/dt − (C v₀ + G) + ΣJᵀ(K e + B_c v_d)``.
+  ``G`` only when ``gravity`` is on: the manikin has no balance controller (section 4.2
+  leaves balance to a forthcoming paper), so by default it floats as in the first-order model.
+
+Either way the constraints are the QP of ``constraints.py`` on the step's velocity with
+the step's metric (``H`` of (6), or ``A/dt + H`` in second order): joint limits, the skin's
+contacts with the scene's boxes, and self-collision pairs, so ``q ⊕ v·dt`` respects them
+to first order. The step is a pure function of its inputs: same state, targets and
+guides give the same bytes.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike, NDArray
+
+from ardoise.errors import InvalidParameter
+from ardoise.sim.physics.constraints import ConstrainedVelocity, Contact, Obstacle, SelfContact, UnilateralSolver
+from ardoise.sim.physics.control import ControlPoint, ControlSolution, Port, PortTerm, Target, TaskController
+from ardoise.sim.physics.dynamics import SCHEMES, damping_matrix, rkmk4_step
+from ardoise.sim.model.humanoid import Humanoid
+from ardoise.sim.geometry.skin_contacts import SkinContacts
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class State:
+    """The manikin's configuration ``q`` (nq,) and velocity ``v`` (nv,) [rad, rad/s; m, m/s for the base]."""
+
+    q: FloatArray
+    v: FloatArray
+
+
+@dataclass(frozen=True)
+class Timings:
+    """Wall time of one step's parts [s] (for benchmarks; never published)."""
+
+    control_s: float
+    contacts_s: float
+    constraints_s: float
+    integration_s: float
+
+    @property
+    def total_s(self) -> float:
+        return self.control_s + self.contacts_s + self.constraints_s + self.integration_s
+
+
+@dataclass(frozen=True)
+class StepResult:
+    """What one step did: the new state, the controller's solution (errors, port terms),
+    the constrained velocity, the contacts it saw, and the skin's distances before the step."""
+
+    state: State
+    control: ControlSolution
+    constrained: ConstrainedVelocity
+    contacts: tuple[Contact, ...]
+    self_contacts: tuple[SelfContact, ...]
+    obstacle_distance_m: dict[str, float]
+    self_distance_m: float
+    terms: tuple[PortTerm, ...]  # the ports' terms (and the kinetic energy in second order), for the energy ledger
+    metric: FloatArray
+    timings: Timings
+
+
+class PhysicsEngine:
+    """The manikin's passive dynamics under task-space control and unilateral constraints.
+
+    ``B_a`` [N·m·s/rad] symmetric positive definite (scalar, (nv,) diagonal or matrix);
+    ``dt`` [s] the step. ``obstacles`` are ``(name, Box | HalfSpace)``; ``self_pairs`` name
+    skin parts of ``humanoid``; ``margin_m`` is the clearance the contacts keep.
+    """
+
+    def __init__(
+        self,
+        humanoid: Humanoid,
+        B_a: ArrayLike,
+        points: Sequence[ControlPoint],
+        dt: float,
+        *,
+        order: int = 1,
+        scheme: str = "euler",
+        obstacles: Sequence[tuple[str, Obstacle]] = (),
+        self_pairs: Sequence[tuple[str, str]] = (),
+        margin_m: float = 0.0,
+        activation_m: float = 0.05,
+        gravity: bool = False,
+    ) -> None:
+        if order not in (1, 2):
+            raise InvalidParameter(f"order must be 1 (B_a q̇ = Γ) or 2 (A q̈ + C q̇ + G + B_a q̇ = Γ), got {order}")
+        if scheme not in SCHEMES:
+            raise InvalidParameter(f"unknown scheme {scheme!r}, expected one of {SCHEMES}")
+        if order == 2 and scheme != "euler":
+            raise InvalidParameter("the second-order model integrates with semi-implicit Euler only: scheme must be 'euler'")
+        if not (dt > 0.0 and math.isfinite(dt)):
+            raise InvalidParameter(f"dt must be > 0 s, got {dt}")
+        model = humanoid.model.copy()
+        if not gravity:
+            model.gravity = pin.Motion.Zero()
+        self.humanoid, self.model, self.dt, self.order, self.scheme = humanoid, model, float(dt), order, scheme
+        self.B_a = damping_matrix(B_a, model.nv)
+        self.controller = TaskController(model, self.B_a, points)
+        self.solver = UnilateralSolver(model, dt, margin_m=margin_m, method="lcp")
+        self.skin = SkinContacts(dataclasses.replace(humanoid, model=model),
+                                 obstacles, self_pairs, activation_m=activation_m)
+        self._data = model.createData()
+
+    def initial(self, q: ArrayLike) -> State:
+        """At rest at ``q``."""
+        qq = np.array(q, dtype=float)
+        if qq.shape != (self.model.nq,):
+            raise InvalidParameter(f"expected q to have shape ({self.model.nq},) but got {qq.shape}")
+        return State(qq, np.zeros(self.model.nv))
+
+    def frames(self, q: ArrayLike) -> pin.Data:
+        """Frame placements at ``q`` (the engine's own data: read before the next call)."""
+        pin.framesForwardKinematics(self.model, self._data, np.asarray(q, dtype=float))
+        return self._data
+
+    def step(
+        self,
+        state: State,
+        targets: Mapping[str, Target],
+        guides: Sequence[Port] = (),
+        warm_start: ConstrainedVelocity | None = None,
+        clock=time.perf_counter,  # type: ignore[no-untyped-def]
+    ) -> StepResult:
+        """One step of ``dt`` from ``state`` toward ``targets`` (one per control point frame)."""
+        model, dt, q = self.model, self.dt, state.q
+        t0 = clock()
+        s = self.controller.solve(q, targets, guides)
+        terms = s.terms
+        if self.order == 1:
+            metric, v_des = s.metric, s.velocity
+            if self.scheme == "rkmk4":
+                q1 = rkmk4_step(model, q, lambda x: self.controller.solve(x, targets, guides).velocity, dt)
+                v_des = pin.difference(model, q, q1) / dt
+        else:
+            data = self._data
+            A = pin.crba(model, data, q)
+            A = np.triu(A) + np.triu(A, 1).T
+            nle = pin.nonLinearEffects(model, data, q, state.v)
+            metric = s.metric + A / dt
+            v_des = np.linalg.solve(metric, s.metric @ s.velocity + A @ state.v / dt - nle)
+            kinetic = 0.5 * float(state.v @ A @ state.v)
+            zero = np.zeros((6, model.nv))
+            terms = (*terms, PortTerm("kinetic energy", zero, np.zeros(6), np.zeros((6, 6)), np.zeros(6), kinetic))
+        t1 = clock()
+        kinematics = self.controller.data if self.scheme == "euler" else None  # rkmk4 last solved at a stage, not at q
+        contacts, nearest, pairs, self_nearest = self.skin.contacts(kinematics if kinematics is not None else self.frames(q))
+        t2 = clock()
+        r = self.solver.solve(q, v_des, metric, contacts, warm_start, pairs, kinematics)
+        t3 = clock()
+        q1 = pin.integrate(model, q, r.velocity * dt)
+        t4 = clock()
+        return StepResult(
+            State(q1, r.velocity), s, r, contacts, pairs, nearest, self_nearest, terms, metric, Timings(t1 - t0, t2 - t1, t3 - t2, t4 - t3)
+        )

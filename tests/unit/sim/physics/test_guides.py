@@ -1,0 +1,226 @@
+"""Passive virtual guides (the drill's prismatic guide, the lamp's orientation guide) and the energy ledger.
+
+::
+
+    noisy hand targets ──▶ TaskController ◀── PrismaticGuide (drill), OrientationGuide (lamp)
+                               │ v, terms
+                               ▼
+                      q ⊕ v·dt, EnergyLedger (supplied ≥ stored change)
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from ardoise.sim.physics.constraints import Box, ContactPoint, UnilateralSolver
+from ardoise.sim.physics.control import ControlPoint, PortTerm, Target, TaskController
+from ardoise.sim.physics.guides import EnergyLedger, OrientationGuide, PrismaticGuide, align
+
+MODEL = pin.buildSampleModelHumanoid()
+DRILL, LAMP, PELVIS = "rarm_effector_body", "larm_effector_body", "root_joint"
+DT = 0.01  # [s]
+X = np.array([1.0, 0.0, 0.0])
+
+
+def damping() -> np.ndarray:
+    b = np.ones(MODEL.nv)  # [N·m·s/rad]
+    b[:6] = 100.0
+    return b
+
+
+def working_posture() -> np.ndarray:
+    """Both arms reaching forward, elbows bent (the drill in the right hand, the lamp in the left)."""
+    q = pin.neutral(MODEL)
+    for name, value in {"rarm_shoulder2_joint": 0.4, "rarm_elbow_joint": 1.2, "larm_shoulder2_joint": 0.5, "larm_elbow_joint": 1.0}.items():
+        q[MODEL.joints[MODEL.getJointId(name)].idx_q] = value
+    return q
+
+
+def pose(q: np.ndarray, frame: str) -> pin.SE3:
+    data = MODEL.createData()
+    pin.framesForwardKinematics(MODEL, data, q)
+    return data.oMf[MODEL.getFrameId(frame)].copy()
+
+
+def term_at(port: object, q: np.ndarray) -> PortTerm:
+    data = MODEL.createData()
+    pin.computeJointJacobians(MODEL, data, q)
+    pin.updateFramePlacements(MODEL, data)
+    return port.term(MODEL, data)  # type: ignore[attr-defined]
+
+
+def drill_guide(q0: np.ndarray) -> PrismaticGuide:
+    """The hole's axis: world x through the drill's initial position, the drill's initial orientation."""
+    M = pose(q0, DRILL)
+    return PrismaticGuide(DRILL, origin=M.translation, axis=X, orientation=M.rotation, tool_axis=M.rotation.T @ X)
+
+
+def noisy_rotation(rng: np.random.Generator, max_deg: float) -> np.ndarray:
+    axis = rng.normal(size=3)
+    return pin.exp3(math.radians(rng.uniform(-max_deg, max_deg)) * axis / np.linalg.norm(axis))
+
+
+def drill_run(guided: bool) -> tuple[float, float]:
+    """RMS angle [rad] between the drill's axis and the hole's, and the RMS axial lag [m], under noisy targets (after 0.5 s)."""
+    rng = np.random.default_rng(30)
+    q = working_posture()
+    M0, guide = pose(q, DRILL), drill_guide(q)
+    tc = TaskController(MODEL, damping(), [ControlPoint(DRILL, K=(100.0, 10.0), B_c=(10.0, 1.0)), ControlPoint(PELVIS, K=(1000.0, 100.0))])
+    pelvis = Target.from_se3(pose(q, PELVIS))
+    angles, lags = [], []
+    for i in range(300):
+        s = 0.2 * i / 300  # the operator pushes the drill 20 cm along the axis
+        if i % 20 == 0:  # the operator's wobble: a new ±5° (and ±5 mm) error every 0.2 s
+            wobble, shake = noisy_rotation(rng, 5.0), rng.uniform(-0.005, 0.005, 3)
+        hand = Target(M0.translation + s * X + shake, wobble @ M0.rotation)
+        v, _ = tc.velocity(q, {DRILL: hand, PELVIS: pelvis}, guides=[guide.switched(guided)])
+        q = pin.integrate(MODEL, q, v * DT)
+        M = pose(q, DRILL)
+        angles.append(math.acos(min(1.0, float((M.rotation @ guide.tool_axis) @ X))))
+        lags.append(float(X @ (M.translation - M0.translation)) - s)
+    return math.sqrt(np.mean(np.square(angles[50:]))), math.sqrt(np.mean(np.square(lags[50:])))
+
+
+def test_prismatic_guide_keeps_the_drill_on_its_axis_under_noisy_targets() -> None:
+    """With ±5° noise on the hand targets the guided drill's axis error is a fraction of the free one's, and it still slides."""
+    free, free_lag = drill_run(guided=False)
+    on, on_lag = drill_run(guided=True)
+    print(f"\ndrill axis RMS angle: guide off {math.degrees(free):.3f}°, guide on {math.degrees(on):.3f}° "
+          f"(axial RMS lag {free_lag * 1e3:.2f} mm off, {on_lag * 1e3:.2f} mm on)")
+    assert on < 0.2 * free
+    assert on_lag < 0.02  # the free direction is left to the operator
+
+
+def test_orientation_guide_points_the_lamp_at_the_spot_and_leaves_translations_free() -> None:
+    """The lamp's axis turns toward the spot while its position follows position-only targets."""
+    q = pin.neutral(MODEL)
+    spot = np.array([2.0, 0.5, -0.5])
+    guide = OrientationGuide(LAMP, spot=spot, lamp_axis=[0.0, 0.0, -1.0])
+    tc = TaskController(MODEL, damping(), [ControlPoint(LAMP, K=(100.0, 0.0), B_c=(10.0, 1.0)), ControlPoint(PELVIS, K=(1000.0, 100.0))])
+    pelvis, start = Target.from_se3(pose(q, PELVIS)), pose(q, LAMP).translation
+    for i in range(400):
+        target = start + np.array([0.3, 0.1, 0.2]) * min(1.0, i / 200)
+        v, (err, _) = tc.velocity(q, {LAMP: Target(target), PELVIS: pelvis}, guides=[guide])
+        q = pin.integrate(MODEL, q, v * DT)
+    M = pose(q, LAMP)
+    to_spot = (spot - M.translation) / np.linalg.norm(spot - M.translation)
+    angle = math.degrees(math.acos(float((M.rotation @ np.array([0.0, 0.0, -1.0])) @ to_spot)))
+    print(f"\nlamp: {angle:.4f}° off the spot, position error {err.position_error_m * 1e3:.3f} mm")
+    assert angle < 0.1 and err.position_error_m < 1e-3
+
+
+@pytest.mark.parametrize(
+    "port",
+    [
+        "control point",
+        "prismatic, fixed orientation",
+        "prismatic, roll free",
+        "orientation guide",
+    ],
+)
+def test_guide_wrench_is_minus_the_gradient_of_its_stored_energy(port: str) -> None:
+    """f = −∇V along any motion (finite differences): each port is a spring, hence passive by construction."""
+    rng = np.random.default_rng(31)
+    q = pin.integrate(MODEL, working_posture(), rng.uniform(-0.2, 0.2, MODEL.nv))
+    M = pose(q, DRILL)
+    ports = {
+        "prismatic, fixed orientation": PrismaticGuide(
+            DRILL, M.translation + [0.1, 0.2, -0.1], X, pin.exp3(np.array([0.3, -0.2, 0.4])) @ M.rotation
+        ),
+        "prismatic, roll free": PrismaticGuide(DRILL, M.translation + [0.1, 0.2, -0.1], X, tool_axis=[0.3, 0.2, 0.9]),
+        "orientation guide": OrientationGuide(DRILL, spot=M.translation + [1.0, 0.3, -0.4], lamp_axis=[0.2, -0.5, 0.8]),
+    }
+    if port == "control point":
+        tc = TaskController(MODEL, damping(), [ControlPoint(DRILL, K=(100.0, 10.0))])
+        target = {DRILL: Target(M.translation + [0.2, -0.1, 0.3], pin.exp3(np.array([0.5, 0.1, -0.3])) @ M.rotation)}
+
+        def term(x: np.ndarray) -> PortTerm:
+            return tc.solve(x, target).terms[0]
+    else:
+        def term(x: np.ndarray) -> PortTerm:
+            return term_at(ports[port], x)
+
+    t = term(q)
+    for _ in range(3):
+        dq, eps = rng.normal(size=MODEL.nv), 1e-6
+        up, down = term(pin.integrate(MODEL, q, eps * dq)), term(pin.integrate(MODEL, q, -eps * dq))
+        dV = (up.stored_energy_j - down.stored_energy_j) / (2 * eps)
+        assert dV == pytest.approx(-t.spring_wrench @ (t.jacobian @ dq), rel=1e-6, abs=1e-8)
+    assert t.stored_energy_j > 0.0 and np.all(np.linalg.eigvalsh(t.damping) > -1e-12)
+
+
+def test_switched_off_guide_adds_nothing() -> None:
+    """A disabled guide gives no term, so the velocity is that of the unguided controller, bit for bit."""
+    q = working_posture()
+    guide = drill_guide(q)
+    tc = TaskController(MODEL, damping(), [ControlPoint(DRILL)])
+    target = {DRILL: Target(pose(q, DRILL).translation + [0.1, 0.1, 0.0])}
+    assert term_at(guide.switched(False), q) is None
+    assert tc.velocity(q, target, [guide.switched(False)])[0].tobytes() == tc.velocity(q, target)[0].tobytes()
+
+
+def test_align_is_the_smallest_rotation_between_two_directions() -> None:
+    """exp3(align(w, d)) w = d, also for opposite directions."""
+    rng = np.random.default_rng(32)
+    for w, d in [(rng.normal(size=3), rng.normal(size=3)), (X, -X), (X, X)]:
+        w, d = w / np.linalg.norm(w), d / np.linalg.norm(d)
+        np.testing.assert_allclose(pin.exp3(align(w, d)) @ w, d, atol=1e-12)
+
+
+def passivity_run(extra: tuple = ()) -> EnergyLedger:
+    """Moving hand targets (declared v_d), both guides, the table under the drill: the ledger over 300 steps."""
+    q = working_posture()
+    lamp_points = [ControlPoint(LAMP, K=(100.0, 0.0), B_c=(10.0, 1.0))]
+    tc = TaskController(MODEL, damping(), [ControlPoint(DRILL, K=(100.0, 10.0), B_c=(10.0, 1.0)), *lamp_points])
+    solver = UnilateralSolver(MODEL, DT)
+    M0, L0 = pose(q, DRILL), pose(q, LAMP)
+    spot = M0.translation + [0.5, 0.0, 0.0]
+    lamp_axis = L0.rotation.T @ pin.exp3(np.array([0.0, 0.0, 0.2])) @ (spot - L0.translation)  # 0.2 rad off the spot
+    guides = [drill_guide(q), OrientationGuide(LAMP, spot=spot, lamp_axis=lamp_axis), *extra]
+    table = Box(center=M0.translation - [0.0, 0.0, 0.15], half_extents=[1.0, 1.0, 0.1])  # 5 cm below the drill
+    ledger, result = EnergyLedger(), None
+    for i in range(300):
+        t, w = i * DT, 2.0 * math.pi * 0.5  # [s], [rad/s]
+        c = np.array([0.1 * math.sin(w * t), 0.0, -0.1 * (1.0 - math.cos(w * t))])  # a circle, dipping to the table
+        dc = np.array([0.1 * w * math.cos(w * t), 0.0, -0.1 * w * math.sin(w * t)])
+        targets = {DRILL: Target(M0.translation + c, M0.rotation, np.r_[dc, 0.0, 0.0, 0.0]),
+                   LAMP: Target(L0.translation - c, None, np.r_[-dc, 0.0, 0.0, 0.0])}
+        s = tc.solve(q, targets, guides)
+        contacts = solver.find_contacts(q, [ContactPoint(DRILL)], [table])
+        result = solver.solve(q, s.velocity, s.metric, contacts, result)
+        ledger = ledger.record(s.terms, result.velocity, DT, tc.B_a, tau=result.constraint_force)
+        q = pin.integrate(MODEL, q, result.velocity * DT)
+    return ledger.close(tc.solve(q, targets, guides).terms)
+
+
+def test_energy_ledger_shows_the_guided_manikin_is_passive() -> None:
+    """Over a run with moving targets, guides and a contact, stored − stored₀ ≤ supplied at every step."""
+    r = passivity_run().report(tolerance_j=1e-9)
+    print(f"\nenergy: supplied {r.supplied_j:.4f} J, stored change {r.stored_change_j:+.4f} J, dissipated {r.dissipated_j:.4f} J, "
+          f"worst stored − supplied {r.worst_excess_j:+.3e} J, integrator error {r.energy_created_j:+.5f} J")
+    assert r.passive and r.balanced  # the balance closes up to the Euler step's error
+
+
+class CurlPort:
+    """Not a spring: a force field turning around the hand (zero stored energy). It creates energy."""
+
+    def term(self, model: pin.Model, data: pin.Data) -> PortTerm:
+        fid = model.getFrameId(DRILL)
+        p = data.oMf[fid].translation
+        wrench = np.r_[300.0 * np.cross([0.0, 1.0, 0.0], p - [1.2, -0.3, 0.1]), 0.0, 0.0, 0.0]
+        J = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
+        return PortTerm("curl", J, wrench, np.zeros((6, 6)), np.zeros(6), 0.0)
+
+
+def test_energy_ledger_catches_a_port_that_creates_energy() -> None:
+    """A non-conservative port stores nothing, so stored ≤ supplied still holds, but the balance shows the energy it creates."""
+    passive = passivity_run().report()
+    curl = passivity_run((CurlPort(),)).report()
+    print(f"\nenergy created: passive ports {passive.energy_created_j:+.4f} J of {passive.dissipated_j:.3f} J dissipated, "
+          f"with a curl port {curl.energy_created_j:+.4f} J of {curl.dissipated_j:.3f} J")
+    assert curl.passive and not curl.balanced
+    assert curl.energy_created_j > 10.0 * abs(passive.energy_created_j)
