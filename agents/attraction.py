@@ -30,9 +30,7 @@ class Attraction:
     reads = (keys.SCENE, keys.POSES, keys.CONTROL)
     writes = (keys.LEADER_MOTION,)
 
-    def __init__(
-        self, gain: float = 1.0, orientation_gain: float = 1.0, standoff_m: float = 0.0, lateral_m: float = 0.0, face: str = "target"
-    ) -> None:
+    def __init__(self, gain: float = 1.0, orientation_gain: float = 1.0, standoff_m: float = 0.0, lateral_m: float = 0.0, face: str = "target") -> None:
         if face not in ("target", "approach"):
             raise InvalidParameter(f"face must be 'target' (turn toward it) or 'approach' (along the target's z axis), got {face!r}")
         self.face = face

@@ -33,9 +33,7 @@ class Snapshot(Mapping[Key, Any]):
 
     __slots__ = ("tick", "_values", "control", "memo")
 
-    def __init__(
-        self, tick: int, values: Mapping[Key, m.Message], control: m.ControlState | None = None, memo: Mapping[str, float] | None = None
-    ) -> None:
+    def __init__(self, tick: int, values: Mapping[Key, m.Message], control: m.ControlState | None = None, memo: Mapping[str, float] | None = None) -> None:
         self.tick = tick
         self._values = dict(values)
         self.control = control
@@ -101,9 +99,7 @@ class Contribution(Mapping[Key, m.Motion]):
         declared = {k.name for k in writes}
         for key, value in self._values.items():
             if key.name not in declared:
-                raise UndeclaredWrite(
-                    f"agent {agent} wrote {key.name}, which it did not declare; declared writes: {', '.join(sorted(declared)) or 'none'}"
-                )
+                raise UndeclaredWrite(f"agent {agent} wrote {key.name}, which it did not declare; declared writes: {', '.join(sorted(declared)) or 'none'}")
             if not isinstance(value, key.type):
                 raise TypeError(f"agent {agent} wrote {type(value).__name__} on {key.name}, expected {key.type.__name__}")
 

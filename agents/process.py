@@ -8,10 +8,10 @@ import sys
 from ardoise.agents.registry import build
 from ardoise.agents.runner import AgentRunner
 from ardoise.bus import process
-from ardoise.spec import launch as launchfile
 from ardoise.bus.blackboard import Bus
 from ardoise.bus.session import BusConfig
 from ardoise.errors import ArdoiseError
+from ardoise.spec import launch as launchfile
 
 log = logging.getLogger("ardoise.agent")
 

@@ -28,8 +28,8 @@ from ardoise.bus import keys
 from ardoise.bus import messages as m
 from ardoise.errors import InvalidParameter
 from ardoise.sim.geometry.collision import CollisionWorld
-from ardoise.sim.model.models import build
 from ardoise.sim.geometry.skin import SkinCollision
+from ardoise.sim.model.models import build
 from ardoise.sim.model.rotations import quat_to_matrix, rotvec_to_matrix
 
 _AXES = np.eye(3)
@@ -38,9 +38,7 @@ _AXES = np.eye(3)
 class Repulsion:
     reads = (keys.SCENE, keys.POSES, keys.JOINTS, keys.CONTROL)
 
-    def __init__(
-        self, margin_m: float = 0.03, gain: float = 1.0, step_m: float = 1e-3, step_rad: float = 2e-3, rotate: bool = True, joints: list[str] | None = None, body: str = ""
-    ) -> None:
+    def __init__(self, margin_m: float = 0.03, gain: float = 1.0, step_m: float = 1e-3, step_rad: float = 2e-3, rotate: bool = True, joints: list[str] | None = None, body: str = "") -> None:
         if margin_m <= 0 or step_m <= 0 or step_rad <= 0 or gain <= 0:
             raise InvalidParameter(f"margin_m, gain, step_m and step_rad must be > 0, got {margin_m}, {gain}, {step_m}, {step_rad}")
         self.margin_m, self.gain, self.step_m, self.step_rad, self.rotate = margin_m, gain, step_m, step_rad, rotate

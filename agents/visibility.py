@@ -80,9 +80,7 @@ class Visibility:
         if widen_deg < 0 or narrow_deg < 0:
             raise InvalidParameter(f"widen_deg and narrow_deg must be >= 0, got {widen_deg}, {narrow_deg}")
         if margin_m <= 0 or stop_m < 0 or gain <= 0 or step_m <= 0 or step_rad <= 0:
-            raise InvalidParameter(
-                f"margin_m, gain, step_m, step_rad must be > 0 and stop_m >= 0, got {margin_m}, {gain}, {step_m}, {step_rad}, {stop_m}"
-            )
+            raise InvalidParameter(f"margin_m, gain, step_m, step_rad must be > 0 and stop_m >= 0, got {margin_m}, {gain}, {step_m}, {step_rad}, {stop_m}")
         self.body, self.margin_m, self.stop_m, self.gain, self.head = body, margin_m, stop_m, gain, head
         self.min_rad, self.max_rad = math.radians(min_deg), math.radians(max_deg)
         self.widen_rad, self.narrow_rad = math.radians(widen_deg), math.radians(narrow_deg)

@@ -191,13 +191,14 @@ def main(argv: list[str] | None = None) -> int:
     sm = spacemouse(tmp, args.tick_hz, args.seconds)
     print(f"1 kHz SpaceMouse (fake spacenavd), realtime at {args.tick_hz:g} Hz (tick {period_ms:.1f} ms):")
     print(f"  events sent {sm['sent']}, recorded {sm['recorded']}, drops {sm['drops']}, latched {sm['latched']}")
-    print(f"  event -> applied contribution: median {sm['latency_ms_median']:.2f} ms ({sm['latency_ticks_median']:.2f} ticks), "
-          f"p99 {sm['latency_ms_p99']:.2f} ms ({sm['latency_ticks_p99']:.2f} ticks)")
+    print(f"  event -> applied contribution: median {sm['latency_ms_median']:.2f} ms ({sm['latency_ticks_median']:.2f} ticks), p99 {sm['latency_ms_p99']:.2f} ms ({sm['latency_ticks_p99']:.2f} ticks)")
     mc = mocap(tmp, args.tick_hz, args.seconds)
     print("120 Hz mocap, 50 markers + 1 rigid body (fake Motive, NatNet 4.1):")
     print(f"  frames sent {mc['sent']}, recorded {mc['recorded']}, drops {mc['drops']}, latched {mc['latched']}")
-    print(f"  frame -> applied contribution (an agent following rigid body 1): median {mc['latency_ms_median']:.2f} ms "
-          f"({mc['latency_ticks_median']:.2f} ticks), p99 {mc['latency_ms_p99']:.2f} ms ({mc['latency_ticks_p99']:.2f} ticks)")
+    print(
+        f"  frame -> applied contribution (an agent following rigid body 1): median {mc['latency_ms_median']:.2f} ms "
+        f"({mc['latency_ticks_median']:.2f} ticks), p99 {mc['latency_ms_p99']:.2f} ms ({mc['latency_ticks_p99']:.2f} ticks)"
+    )
     print(json.dumps({"spacemouse": sm, "mocap": mc, "tick_hz": args.tick_hz}))
     return 0
 

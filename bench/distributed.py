@@ -121,8 +121,13 @@ def main(argv: list[str] | None = None) -> int:
     med = {s: sorted(v)[len(v) // 2] for s, v in figures.items()}
     print(f"lockstep ticks/s, {args.agents} idle agents ({args.agents // 2} on host b when split), {args.ticks} ticks, recording on, median of {args.repeat}")
     print(f"{'shape':<40} {'ticks/s':>8} {'/machine':>9} {'/one host, same security':>25}")
-    labels = {"machine": "one machine (peers, sim as hub)", "routed": "one host, its router, security off", "two": "two hosts, security off",
-              "routed-secure": "one host, its router, TLS + auth + ACL", "two-secure": "two hosts, TLS + auth + ACL"}
+    labels = {
+        "machine": "one machine (peers, sim as hub)",
+        "routed": "one host, its router, security off",
+        "two": "two hosts, security off",
+        "routed-secure": "one host, its router, TLS + auth + ACL",
+        "two-secure": "two hosts, TLS + auth + ACL",
+    }
     same = {"two": "routed", "two-secure": "routed-secure"}
     for s in shapes:
         base = med.get(same.get(s, s))

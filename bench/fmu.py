@@ -94,9 +94,8 @@ def time_worker(fmu: Path, ticks: int) -> list[float]:
 def time_runs(fmu: Path, ticks: int, folder: Path, repeat: int = 3) -> dict[str, float]:
     """The sim's run-loop time per tick [µs], without and with the FMU: the median of ``repeat``
     runs of each, alternated so that both see the same load."""
-    from ardoise.spec import launch as launchfile
-    from ardoise.launch.load import load as load_launch
     from ardoise.launch import launcher
+    from ardoise.launch.load import load as load_launch
 
     folder.mkdir(parents=True, exist_ok=True)
     (folder / "scene.yaml").write_text(SCENE)

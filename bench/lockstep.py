@@ -38,11 +38,10 @@ from pathlib import Path
 import zenoh
 
 from ardoise.bus import codec, keys
-from ardoise.spec import launch as launchfile
-from ardoise.launch.load import load as load_launch
 from ardoise.bus import messages as m
-from ardoise.launch import launcher
 from ardoise.bus.session import BusConfig, free_port, zenoh_config
+from ardoise.launch import launcher
+from ardoise.launch.load import load as load_launch
 
 REPLIER = textwrap.dedent(
     """
@@ -110,6 +109,7 @@ def raw_lockstep(n: int, ticks: int, work: bool = False, cpu: dict[str, float] |
         with cond:
             cond.wait_for(lambda: len(alive) == n, timeout=60)
         pub = s.declare_publisher("raw/tick", express=True)
+
         # the replies' subscriptions are known once the liveliness tokens are: warm up a little
         def payload(t: int) -> bytes:
             if not work:
@@ -160,7 +160,7 @@ class CpuSampler:
         self._stopped = 0.0
         self._thread = threading.Thread(target=self._run, daemon=True)
 
-    def __enter__(self) -> "CpuSampler":
+    def __enter__(self) -> CpuSampler:
         self._thread.start()
         return self
 
@@ -238,8 +238,15 @@ def dora_dataflow(n: int, ticks: int, scripts: str = "", out: str | None = None,
     ``scripts`` prefixes the node scripts' paths (empty: beside the YAML); ``out`` is the master's
     result file, also passed to each replier so that the run's processes can be found in /proc."""
     master_args = f"--n {n} --ticks {ticks} --warmup {warmup}" + (f" --out {out}" if out else "")
-    lines = ["# dora lockstep, written by bench/lockstep.py (dora_dataflow); run: dora run dataflow.yml", "nodes:",
-             "  - id: master", f"    path: {scripts}master.py", f"    args: {master_args}", "    outputs: [tick]", "    inputs:"]
+    lines = [
+        "# dora lockstep, written by bench/lockstep.py (dora_dataflow); run: dora run dataflow.yml",
+        "nodes:",
+        "  - id: master",
+        f"    path: {scripts}master.py",
+        f"    args: {master_args}",
+        "    outputs: [tick]",
+        "    inputs:",
+    ]
     lines += [f"      r{i}: r{i}/reply" for i in range(n)]
     for i in range(n):
         lines += [f"  - id: r{i}", f"    path: {scripts}replier.py"] + ([f"    args: {out}"] if out else [])
@@ -333,8 +340,7 @@ def ardoise_lockstep(n: int, ticks: int, record: bool, out: Path, cpu: dict[str,
     (folder / "scene.yaml").write_text(SCENE)
     agents = "\n".join(f"  - {{name: a{i}, kind: idle}}" for i in range(n))
     (folder / "launch.yaml").write_text(
-        f"run: bench\nmode: lockstep\nmax_ticks: {ticks}\nscene: scene.yaml\nstop_on_goal: false\n"
-        f"agents:\n{agents}\nrecord: {{enabled: {'true' if record else 'false'}}}\n"
+        f"run: bench\nmode: lockstep\nmax_ticks: {ticks}\nscene: scene.yaml\nstop_on_goal: false\nagents:\n{agents}\nrecord: {{enabled: {'true' if record else 'false'}}}\n"
     )
     launch = load_launch(folder / "launch.yaml")
     rec = out / f"{launch.run_id}.mcap" if record else None
@@ -342,7 +348,7 @@ def ardoise_lockstep(n: int, ticks: int, record: bool, out: Path, cpu: dict[str,
     with sampler:
         result = launcher.run(launch, out, recording=rec, quiet=True)
     if result.code != 0 or result.ticks_per_s is None:
-        raise RuntimeError(f"ardoise run failed: {result.failures}\n" + "\n".join(l for _, l in result.lines[-20:]))
+        raise RuntimeError(f"ardoise run failed: {result.failures}\n" + "\n".join(line for _, line in result.lines[-20:]))
     rate = result.ticks_per_s
     if cpu is not None:
         cpu.update(sampler.per_tick(rate, ticks / rate))
@@ -351,18 +357,28 @@ def ardoise_lockstep(n: int, ticks: int, record: bool, out: Path, cpu: dict[str,
 
 def _row(n: int, record: bool, raw: float, codec_floor: float, dora: float | None, ardoise: float) -> str:
     """One table row, fixed format: ``N=<n> off|rec`` then ``key=value`` columns (ticks/s, then ratios)."""
+
     def col(key: str, value: float | None, fmt: str, width: int) -> str:
         return f"{key}={'n/a' if value is None else format(value, fmt)}".ljust(width)
 
     label = f"N={n} {'rec' if record else 'off'}"
-    return (f"{label:<9}" + col("raw", raw, ".0f", 10) + col("raw+codec", codec_floor, ".0f", 16)
-            + col("dora", dora, ".0f", 11) + col("ardoise", ardoise, ".0f", 14)
-            + col("ratio_codec", codec_floor / raw, ".2f", 18) + col("ratio_raw", ardoise / raw, ".2f", 16)
-            + col("ratio_dora", None if dora is None else ardoise / dora, ".2f", 0)).rstrip()
+    return (
+        f"{label:<9}"
+        + col("raw", raw, ".0f", 10)
+        + col("raw+codec", codec_floor, ".0f", 16)
+        + col("dora", dora, ".0f", 11)
+        + col("ardoise", ardoise, ".0f", 14)
+        + col("ratio_codec", codec_floor / raw, ".2f", 18)
+        + col("ratio_raw", ardoise / raw, ".2f", 16)
+        + col("ratio_dora", None if dora is None else ardoise / dora, ".2f", 0)
+    ).rstrip()
 
 
-ROW = re.compile(r"^N=(\d+) (off|rec) +raw=(\d+) +raw\+codec=(\d+) +dora=(\d+|n/a) +ardoise=(\d+) +"
-                 r"ratio_codec=(\d+\.\d\d) +ratio_raw=(\d+\.\d\d) +ratio_dora=(\d+\.\d\d|n/a)$", re.M)
+ROW = re.compile(
+    r"^N=(\d+) (off|rec) +raw=(\d+) +raw\+codec=(\d+) +dora=(\d+|n/a) +ardoise=(\d+) +"
+    r"ratio_codec=(\d+\.\d\d) +ratio_raw=(\d+\.\d\d) +ratio_dora=(\d+\.\d\d|n/a)$",
+    re.M,
+)
 """A table row as :func:`_row` prints it (for tests and scripts reading the output)."""
 
 
@@ -403,10 +419,22 @@ def main(argv: list[str] | None = None) -> int:
             plain = max(plain, ardoise_lockstep(n, args.ticks, False, out, cpu=cpus["ardoise"]))
             rec = max(rec, ardoise_lockstep(n, args.ticks, True, out, cpu=cpus["ardoise+rec"]))
         d = None if no_dora else dora
-        rows.append({"agents": n, "raw": raw, "raw_codec": codec_floor, "dora": d, "ardoise": plain, "ardoise_recording": rec,
-                     "ratio_codec": codec_floor / raw, "ratio": plain / raw, "ratio_recording": rec / raw,
-                     "ratio_dora": None if d is None else plain / d, "ratio_dora_recording": None if d is None else rec / d,
-                     "dora_skipped": no_dora})
+        rows.append(
+            {
+                "agents": n,
+                "raw": raw,
+                "raw_codec": codec_floor,
+                "dora": d,
+                "ardoise": plain,
+                "ardoise_recording": rec,
+                "ratio_codec": codec_floor / raw,
+                "ratio": plain / raw,
+                "ratio_recording": rec / raw,
+                "ratio_dora": None if d is None else plain / d,
+                "ratio_dora_recording": None if d is None else rec / d,
+                "dora_skipped": no_dora,
+            }
+        )
         print(_row(n, False, raw, codec_floor, d, plain), flush=True)
         print(_row(n, True, raw, codec_floor, d, rec), flush=True)
         if args.cpu:

@@ -32,13 +32,13 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from ardoise.launch.load import load as load_launch
 from ardoise.bus import codec, keys  # noqa: E402
-from ardoise.bus import launch as launchfile  # noqa: E402
 from ardoise.bus import messages as m  # noqa: E402
 from ardoise.devices.sources import source_for  # noqa: E402
+from ardoise.launch.load import load as load_launch  # noqa: E402
 from ardoise.sim.physics.world import PhysicsWorld  # noqa: E402
 from ardoise.sim.scene import load_scene  # noqa: E402
+from ardoise.spec import launch as launchfile  # noqa: E402
 
 STEP_TARGET_MS = 1.0
 DRILL_TARGET_DEG = 0.5
@@ -135,8 +135,13 @@ def main(argv: list[str] | None = None) -> int:
     ticks = n(600)
     on, _t, _w = play("drilling", ticks)
     off, _t, _w = play("drilling_free", ticks)
-    figures["drill"] = {"ticks": ticks, "guide_on_rms_deg": rms_deg(on, "drill_axis"), "guide_off_rms_deg": rms_deg(off, "drill_axis"),
-                        "lamp_on_rms_deg": rms_deg(on, "lamp_spot"), "lamp_off_rms_deg": rms_deg(off, "lamp_spot")}
+    figures["drill"] = {
+        "ticks": ticks,
+        "guide_on_rms_deg": rms_deg(on, "drill_axis"),
+        "guide_off_rms_deg": rms_deg(off, "drill_axis"),
+        "lamp_on_rms_deg": rms_deg(on, "lamp_spot"),
+        "lamp_off_rms_deg": rms_deg(off, "lamp_spot"),
+    }
     d = figures["drill"]
     print(f"  {'':16} {'guide off':>10} {'guide on':>10}  target")
     ok = "ok" if d["guide_on_rms_deg"] <= DRILL_TARGET_DEG else "OVER"

@@ -49,13 +49,13 @@ import numpy as np
 from ardoise.agents.registry import build
 from ardoise.agents.runner import snapshot_at, snapshot_keys
 from ardoise.bus import codec, keys
-from ardoise.spec import launch as launchfile
-from ardoise.launch.load import load as load_launch
-from ardoise.launch import launcher
+from ardoise.bus.mcapfile import read
 from ardoise.cli import scenario_path
 from ardoise.errors import ArdoiseError
-from ardoise.bus.mcapfile import read
+from ardoise.launch import launcher
+from ardoise.launch.load import load as load_launch
 from ardoise.sim.scene import read_scene
+from ardoise.spec import launch as launchfile
 
 BOTTLE_PREFIXES = ("trap", "oxygen")  # the oxygen-bottle scenarios and their variants
 BOTTLE_WALL_S = 3.0  # target: median wall time to the goal, without an operator [s]
@@ -283,19 +283,25 @@ def print_tables(results: list[ScenarioFigures]) -> None:
     print()
     print("planner: per scenario, over seeds 1..N; wall: the run loop, first tick to the goal, over the successful runs;")
     print("start-up: the launcher's wall time minus the run loop (process start-up, and their stop at the end)")
-    print(f"{'scenario':<22} {'operator':<8} {'mode':<8} {'seeds':>5} {'starts':>6} {'success':>7} "
-          f"{'wall med [s]':>12} {'p90 [s]':>8} {'ticks med':>9} {'start-up [s]':>12}  target (bottle: ≥ 90 %, ≤ {BOTTLE_WALL_S:g} s)")
+    print(
+        f"{'scenario':<22} {'operator':<8} {'mode':<8} {'seeds':>5} {'starts':>6} {'success':>7} "
+        f"{'wall med [s]':>12} {'p90 [s]':>8} {'ticks med':>9} {'start-up [s]':>12}  target (bottle: ≥ 90 %, ≤ {BOTTLE_WALL_S:g} s)"
+    )
     for r in results:
-        print(f"{r.scenario:<22} {r.operator:<8} {r.mode:<8} {r.seeds:>5} {r.starts:>6} {r.success:>7.0%} "
-              f"{fmt(r.wall_median_s):>12} {fmt(r.wall_p90_s):>8} {fmt(r.ticks_median, '.0f'):>9} {fmt(r.startup_median_s):>12}  {r.target}")
+        print(
+            f"{r.scenario:<22} {r.operator:<8} {r.mode:<8} {r.seeds:>5} {r.starts:>6} {r.success:>7.0%} "
+            f"{fmt(r.wall_median_s):>12} {fmt(r.wall_p90_s):>8} {fmt(r.ticks_median, '.0f'):>9} {fmt(r.startup_median_s):>12}  {r.target}"
+        )
     print()
     print(f"agents: step() per tick on the runs' own snapshots, timed in-process (target: median ≤ {AGENT_STEP_MS:g} ms)")
     print(f"{'scenario':<22} {'operator':<8} {'agent':<18} {'kind':<18} {'snapshots':>9} {'median [ms]':>11} {'p95 [ms]':>9} {'max [ms]':>9}  target")
     for r in results:
         for a in r.agents:
             errors = f" ({a.errors} step errors)" if a.errors else ""
-            print(f"{r.scenario:<22} {r.operator:<8} {a.agent:<18} {a.kind[:18]:<18} {a.snapshots:>9} "
-                  f"{fmt(a.median_ms, '.3f'):>11} {fmt(a.p95_ms, '.3f'):>9} {fmt(a.max_ms, '.3f'):>9}  {a.target}{errors}")
+            print(
+                f"{r.scenario:<22} {r.operator:<8} {a.agent:<18} {a.kind[:18]:<18} {a.snapshots:>9} "
+                f"{fmt(a.median_ms, '.3f'):>11} {fmt(a.p95_ms, '.3f'):>9} {fmt(a.max_ms, '.3f'):>9}  {a.target}{errors}"
+            )
     failed = [(r, run) for r in results for run in r.runs if not run.reached]
     if failed:
         print()
@@ -329,8 +335,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"planner: error: {exc}", file=sys.stderr)
         return 2
     out = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="ardoise-bench-planner-"))
-    print(f"planner benchmark: {', '.join(names)}; seeds 1..{args.seeds}; operator {args.operator}; "
-          f"horizon {args.max_ticks or 'as in each launch file'}; all agents as processes")
+    print(f"planner benchmark: {', '.join(names)}; seeds 1..{args.seeds}; operator {args.operator}; horizon {args.max_ticks or 'as in each launch file'}; all agents as processes")
     if args.quick:
         print("  --quick: a smoke run; runs stop at 300 ticks, maybe before the goal")
     results = []

@@ -30,10 +30,9 @@ from pathlib import Path
 
 import msgspec
 
-from ardoise.spec import launch as launchfile
-from ardoise.launch.load import load as load_launch
-from ardoise.launch import launcher
 from ardoise.cli import scenario_path
+from ardoise.launch import launcher
+from ardoise.launch.load import load as load_launch
 
 TARGET_COST = 0.05  # the view may cost at most 5 % of the tick rate
 
@@ -64,15 +63,23 @@ def measure(ticks: int = 20000, repeat: int = 3, scenario: str = "trap", out: Pa
     with_view: list[float] = []
     summary = ""
     for i in range(repeat):
-        for view in ((False, True) if i % 2 == 0 else (True, False)):
+        for view in (False, True) if i % 2 == 0 else (True, False):
             rate, line = one_run(scenario, ticks, view, out)
             (with_view if view else without).append(rate)
             summary = line or summary
     ratios = [b / a for a, b in zip(without, with_view)]
     ratio = statistics.median(ratios)
     return {
-        "scenario": scenario, "ticks": ticks, "repeat": repeat, "without": without, "with": with_view,
-        "ratios": ratios, "ratio": ratio, "cost": 1.0 - ratio, "meets": 1.0 - ratio <= TARGET_COST, "view": summary,
+        "scenario": scenario,
+        "ticks": ticks,
+        "repeat": repeat,
+        "without": without,
+        "with": with_view,
+        "ratios": ratios,
+        "ratio": ratio,
+        "cost": 1.0 - ratio,
+        "meets": 1.0 - ratio <= TARGET_COST,
+        "view": summary,
     }
 
 
@@ -88,8 +95,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{'pair':>4} {'without':>9} {'with view':>10} {'ratio':>6}")
     for i, (a, b, q) in enumerate(zip(r["without"], r["with"], r["ratios"])):
         print(f"{i:>4} {a:>9.0f} {b:>10.0f} {q:>6.3f}")
-    print(f"median ratio {r['ratio']:.3f}: the view costs {r['cost']:.1%} of the tick rate "
-          f"({'meets' if r['meets'] else 'misses'} the target of at most {TARGET_COST:.0%})")
+    print(f"median ratio {r['ratio']:.3f}: the view costs {r['cost']:.1%} of the tick rate ({'meets' if r['meets'] else 'misses'} the target of at most {TARGET_COST:.0%})")
     print(f"the view: {r['view']}")
     print(json.dumps(r))
     return 0

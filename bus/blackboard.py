@@ -49,7 +49,7 @@ class Bus:
         self.rejections = 0
 
     # -- context manager ------------------------------------------------------------
-    def __enter__(self) -> "Bus":
+    def __enter__(self) -> Bus:
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -236,9 +236,7 @@ class Bus:
         def on_sample(sample: zenoh.Sample) -> None:
             on_change(str(sample.key_expr)[len(prefix) :], sample.kind == zenoh.SampleKind.PUT)
 
-        self._subscribers.append(
-            self.session.liveliness().declare_subscriber(keys.liveliness_all(self.run), on_sample, history=True)
-        )
+        self._subscribers.append(self.session.liveliness().declare_subscriber(keys.liveliness_all(self.run), on_sample, history=True))
 
     def wait_alive(self, names: Iterable[str], deadline_s: float, cancel: threading.Event | None = None) -> set[str]:
         """Wait until every process in ``names`` is alive (or ``cancel`` is set); returns those still missing."""

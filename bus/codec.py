@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Callable
-from functools import lru_cache
+from functools import cache
 from typing import TypeVar
 
 import msgspec
@@ -34,18 +34,18 @@ def schema_tag(type_: type[m.Message]) -> str:
     return type_.__struct_config__.tag  # type: ignore[return-value]
 
 
-@lru_cache(maxsize=None)
+@cache
 def _decoder(type_: type) -> msgspec.json.Decoder:
     return msgspec.json.Decoder(type_)
 
 
-@lru_cache(maxsize=None)
+@cache
 def json_schema(type_: type[m.Message]) -> bytes:
     """The JSON Schema of a message type, as stored by the recorder."""
     return json.dumps(msgspec.json.schema(type_), sort_keys=True).encode()
 
 
-@lru_cache(maxsize=None)
+@cache
 def _prefix(type_: type) -> bytes:
     return b'{"schema":"' + schema_tag(type_).encode() + b'"'
 
@@ -54,7 +54,7 @@ def encode(msg: m.Message) -> bytes:
     return _encoder.encode(msg)
 
 
-@lru_cache(maxsize=None)
+@cache
 def fast_decoder(type_: type[M]) -> Callable[[bytes], M | None]:
     """The fast path of :func:`decode` for one type: the message when ``payload`` is valid and
     starts with its schema tag (what this codec writes), else None (then :func:`decode` says why)."""

@@ -138,7 +138,7 @@ LATE = Key("diag/late", m.Late, deterministic=False)
 DROPS = Key("diag/drops", m.Drops, deterministic=False, writer=RECORDER)  # written into the file by the recorder
 LATENCY = KeyFamily("diag/latency/{}", m.Latency, deterministic=False, writer=SIM)
 LOG = KeyFamily("diag/log/{}", m.LogLine, deterministic=False)
-FMU_ERROR = KeyFamily("diag/fmu/{}", m.FmuError, deterministic=False, writer=SIM)  # the failure that ended the run
+FMU_ERROR = KeyFamily("diag/fmu/{}", m.FmuFault, deterministic=False, writer=SIM)  # the failure that ended the run
 
 KEYS: tuple[Key, ...] = (LEADER_MOTION, SCENE, POSES, COLLISION, JOINTS, CONTROL, TICK, OUTCOME, LEDGER, JOURNAL, CONTROL_REQUEST, RECORDER_ACK, RUN_STOP, STALL, LATE, DROPS, PHYSICS, FEASIBILITY)
 FAMILIES: tuple[KeyFamily, ...] = (MOTION, JOINT_MOTION, INPUT, MOCAP_INPUT, AGENT_MEMO, PLANT, CONTRIBUTION, DEVICE, MOCAP, AGENT_INFO, REJECTED, LATENCY, LOG, FMU_ERROR)

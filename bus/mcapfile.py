@@ -33,8 +33,8 @@ from mcap.writer import CompressionType, Writer
 
 from ardoise.bus import codec
 from ardoise.bus.keys import Key
-from ardoise.errors import InvalidParameter
 from ardoise.bus.mcapscan import Damage, RecordingError, Scan, recording_path, scan
+from ardoise.errors import InvalidParameter
 
 RUN_METADATA = "ardoise.run"
 SUMMARY_METADATA = "ardoise.summary"
@@ -95,9 +95,7 @@ class McapSink:
             if sid is None:
                 sid = self._writer.register_schema(tag, "jsonschema", codec.json_schema(key.type))
                 self._schemas[tag] = sid
-            cid = self._writer.register_channel(
-                key.topic, "json", sid, {"deterministic": "true" if key.deterministic else "false"}
-            )
+            cid = self._writer.register_channel(key.topic, "json", sid, {"deterministic": "true" if key.deterministic else "false"})
             self._channels[key.name] = cid
         return cid
 
@@ -193,8 +191,7 @@ def read(path: str | Path) -> Recording:
         for rec in found.records
         if isinstance(rec, Message) and (ch := channels.get(rec.channel_id)) is not None  # its channel lost with a damaged chunk: unnamed
     ]
-    return Recording(found.path, meta[RUN_METADATA], meta.get(SUMMARY_METADATA, {}), records, found.complete, not found.closed,
-                     tuple(found.damage), found.error)
+    return Recording(found.path, meta[RUN_METADATA], meta.get(SUMMARY_METADATA, {}), records, found.complete, not found.closed, tuple(found.damage), found.error)
 
 
 __all__ = ["Damage", "McapSink", "Record", "Recording", "RecordingError", "Scan", "read", "recording_path", "scan"]

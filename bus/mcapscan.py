@@ -31,8 +31,21 @@ from pathlib import Path
 from mcap.data_stream import ReadDataStream
 from mcap.opcode import Opcode
 from mcap.records import (
-    Attachment, AttachmentIndex, Channel, Chunk, ChunkIndex, DataEnd, Footer, Header, Message, MessageIndex, Metadata,
-    MetadataIndex, Schema, Statistics, SummaryOffset,
+    Attachment,
+    AttachmentIndex,
+    Channel,
+    Chunk,
+    ChunkIndex,
+    DataEnd,
+    Footer,
+    Header,
+    Message,
+    MessageIndex,
+    Metadata,
+    MetadataIndex,
+    Schema,
+    Statistics,
+    SummaryOffset,
 )
 from mcap.stream_reader import CRCValidationError, breakup_chunk
 from mcap.writer import MCAP0_MAGIC
@@ -42,10 +55,19 @@ from ardoise.errors import ArdoiseError
 MAX_UNCOMPRESSED = 1 << 30  # [bytes]: a chunk claiming more is damaged (ardoise writes chunks of at most a few MiB)
 FRAMING = struct.Struct("<BQ")  # a record's opcode and length [bytes]
 READERS = {
-    Opcode.ATTACHMENT: Attachment.read, Opcode.ATTACHMENT_INDEX: AttachmentIndex.read, Opcode.CHANNEL: Channel.read,
-    Opcode.CHUNK: Chunk.read, Opcode.CHUNK_INDEX: ChunkIndex.read, Opcode.DATA_END: DataEnd.read, Opcode.FOOTER: Footer.read,
-    Opcode.HEADER: Header.read, Opcode.MESSAGE_INDEX: MessageIndex.read, Opcode.METADATA: Metadata.read,
-    Opcode.METADATA_INDEX: MetadataIndex.read, Opcode.SCHEMA: Schema.read, Opcode.STATISTICS: Statistics.read,
+    Opcode.ATTACHMENT: Attachment.read,
+    Opcode.ATTACHMENT_INDEX: AttachmentIndex.read,
+    Opcode.CHANNEL: Channel.read,
+    Opcode.CHUNK: Chunk.read,
+    Opcode.CHUNK_INDEX: ChunkIndex.read,
+    Opcode.DATA_END: DataEnd.read,
+    Opcode.FOOTER: Footer.read,
+    Opcode.HEADER: Header.read,
+    Opcode.MESSAGE_INDEX: MessageIndex.read,
+    Opcode.METADATA: Metadata.read,
+    Opcode.METADATA_INDEX: MetadataIndex.read,
+    Opcode.SCHEMA: Schema.read,
+    Opcode.STATISTICS: Statistics.read,
     Opcode.SUMMARY_OFFSET: SummaryOffset.read,
 }  # Message.read also takes the length: see _record_at
 RESYNC = (Opcode.CHUNK, Opcode.METADATA, Opcode.DATA_END, Opcode.FOOTER)

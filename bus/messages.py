@@ -445,7 +445,6 @@ class LogLine(Message, frozen=True, tag="LogLine/1"):
     text: str
 
 
-
 # --- the plant as FMUs (sim/fmu/plant.py) ----------------------------------------
 
 
@@ -460,7 +459,7 @@ class FmuOutputs(Message, frozen=True, tag="FmuOutputs/1"):
         _finite("values", tuple(self.values.values()))
 
 
-class FmuError(Message, frozen=True, tag="FmuError/1"):
+class FmuFault(Message, frozen=True, tag="FmuFault/1"):  # a message, not the exception sim.fmu.slave.FmuError
     """FMU ``fmu`` failed at ``tick`` (its doStep, its worker process); the run ends with it."""
 
     fmu: str

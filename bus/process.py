@@ -8,8 +8,8 @@ import logging
 import signal
 import sys
 from collections.abc import Callable
-from ardoise.bus.session import add_bus_flags, bus_from_args
 
+from ardoise.bus.session import add_bus_flags, bus_from_args
 
 # A run's exit statuses, shared by the sim (which exits with them) and the launcher (which reports them)
 EXIT_FAILED = 1

@@ -64,11 +64,10 @@ def _print_outcome(result, out, report: list[str] | None = None) -> None:
 
 
 def cmd_launch(args: argparse.Namespace) -> int:
-    from ardoise.spec import launch as launchfile
-    from ardoise.launch.load import load as load_launch
     from ardoise.launch import launcher
-
+    from ardoise.launch.load import load as load_launch
     from ardoise.sim.scene import load_scene
+    from ardoise.spec import launch as launchfile
 
     path = scenario_path(args.file)
     launch = load_launch(path)
@@ -163,8 +162,8 @@ def cmd_report(args: argparse.Namespace) -> int:
 
 
 def cmd_info(args: argparse.Namespace) -> int:
-    from ardoise.recordings.info import info
     from ardoise.bus.mcapfile import read, recording_path
+    from ardoise.recordings.info import info
 
     i = info(read(recording_path(args.file)))
     if args.json:
@@ -184,7 +183,7 @@ def cmd_repair(args: argparse.Namespace) -> int:
 
 def cmd_certs(args: argparse.Namespace) -> int:
     from ardoise.launch import access, security
-    from ardoise.spec import launch as launchfile
+    from ardoise.launch.load import load as load_launch
 
     launch = load_launch(scenario_path(args.file))
     out = Path(args.out) if args.out else security.certs_dir(launch)
@@ -212,10 +211,15 @@ def cmd_control(args: argparse.Namespace) -> int:
     from ardoise.bus.session import BusConfig
 
     req = m.ControlRequest(
-        tick=-1, sender="cli", agent=args.agent, rate=args.rate,
+        tick=-1,
+        sender="cli",
+        agent=args.agent,
+        rate=args.rate,
         paused=True if args.pause else (False if args.work else None),
-        delta_pos=args.delta_pos, delta_or=args.delta_or,
-        guide=args.guide, guide_on=True if args.guide_on else (False if args.guide_off else None),
+        delta_pos=args.delta_pos,
+        delta_or=args.delta_or,
+        guide=args.guide,
+        guide_on=True if args.guide_on else (False if args.guide_off else None),
     )
     with Bus(BusConfig(mode="peer", connect=args.connect), args.run, "control-cli") as bus:
         pub = bus.publisher(keys.CONTROL_REQUEST)
@@ -241,8 +245,9 @@ def cmd_view(args: argparse.Namespace) -> int:
         view = from_recording(args.file, rrd)
         print(f"view: {view.logged} messages logged, {view.skipped} not shown; {rrd}")
         if args.spawn:
-            from ardoise.recordings.view_live import viewer_executable
             import subprocess
+
+            from ardoise.recordings.view_live import viewer_executable
 
             subprocess.Popen([viewer_executable(), str(rrd), "--bind", args.bind, "--memory-limit", args.memory_limit])
         return 0

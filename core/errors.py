@@ -30,3 +30,7 @@ class InvalidParameter(ArdoiseError):
 
 class MissingKey(ArdoiseError):
     """A snapshot was asked for a key it does not hold."""
+
+
+class FrameNotFound(InvalidParameter):
+    """A model has no frame of that name; the message lists the valid ones."""

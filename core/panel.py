@@ -27,8 +27,8 @@ import queue
 import sys
 import threading
 import time
-from dataclasses import dataclass
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
 from rich.text import Text
@@ -39,7 +39,6 @@ from textual.widgets import DataTable, Footer, Static
 from ardoise.bus import codec, keys
 from ardoise.bus import messages as m
 from ardoise.errors import DecodeError
-
 from ardoise.panel_model import SENDER, PanelError, PanelModel, Row, describe  # noqa: F401 - the panel's model
 
 
@@ -207,8 +206,7 @@ class PanelApp(App[int]):
         if self.model.control is None:
             if now - self._started > self.wait_s:
                 self._set_note(
-                    f"no run {self.model.run!r} at {self.where}: no control/state after {self.wait_s:g} s. "
-                    "Is the run id right, and is its sim running and reachable there? Still waiting; q quits."
+                    f"no run {self.model.run!r} at {self.where}: no control/state after {self.wait_s:g} s. Is the run id right, and is its sim running and reachable there? Still waiting; q quits."
                 )
             return
         silent = self._last_tick_at is not None and not self.model.ended and now - self._last_tick_at > 3.0

@@ -96,7 +96,7 @@ class PanelModel:
     def rows(self) -> list[Row]:
         period = self.tick_period_ns
         out = []
-        for name, a in (self._control.agents.items() if self._control is not None else ()):
+        for name, a in self._control.agents.items() if self._control is not None else ():
             hz = None if period is None or a.paused else 1e9 / (period * a.rate)
             out.append(Row(name, a.rate, a.paused, hz))
         return out

@@ -192,8 +192,7 @@ def _channels(tok: _Tokens, joint: str) -> tuple[str, ...]:
         if match[0] in names:
             raise tok.error(at, f"unknown channel order in {joint}: {match[0]} listed twice")
         if match[0] in POSITIONS and any(n in ROTATIONS for n in names):
-            raise tok.error(at, f"unknown channel order in {joint}: {match[0]} after a rotation channel "
-                                "(expected positions first)")
+            raise tok.error(at, f"unknown channel order in {joint}: {match[0]} after a rotation channel (expected positions first)")
         names.append(match[0])
     return tuple(names)
 
@@ -249,7 +248,7 @@ def _motion(lines: list[str], start: int, columns: int, src: str) -> tuple[float
         text = lines[n - 1].strip() if n <= len(lines) else ""
         if not text.startswith(key):
             raise MocapError(f"{src}:{n}: expected '{key} <value>' after MOTION, got {text[:40]!r}")
-        header[key] = text[len(key):].strip()
+        header[key] = text[len(key) :].strip()
         n += 1
     declared, frame_time = header["Frames:"], header["Frame Time:"]
     if not declared.isdigit():
@@ -281,8 +280,7 @@ def _motion(lines: list[str], start: int, columns: int, src: str) -> tuple[float
             raise MocapError(f"{where}: value {bad} is {words[bad]!r}, expected a finite number")
         rows.append(row)
     if len(rows) < int(declared):
-        raise MocapError(f"{src}: truncated: 'Frames: {declared}' declares {declared} frames, "
-                         f"the file ends after {len(rows)} (line {len(lines)})")
+        raise MocapError(f"{src}: truncated: 'Frames: {declared}' declares {declared} frames, the file ends after {len(rows)} (line {len(lines)})")
     motion = np.vstack(rows) if rows else np.zeros((0, columns))
     motion.setflags(write=False)
     return dt, motion

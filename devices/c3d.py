@@ -137,15 +137,13 @@ def _walk_parameters(raw: bytes, start: int, end: int, src: str) -> dict[tuple[s
         if off != 0 and nxt <= pos:
             raise MocapError(f"{where} ({label}): offset {off} points backwards (file corrupt)")
         if rec_end > end or (off != 0 and rec_end > nxt):
-            raise MocapError(f"{where} ({label}): its data (to byte {rec_end}) overruns "
-                             f"the next record (byte {nxt if off else end}): file corrupt")
+            raise MocapError(f"{where} ({label}): its data (to byte {rec_end}) overruns the next record (byte {nxt if off else end}): file corrupt")
         if off == 0:
             break
         pos = nxt
     for gid, label, _ in items:
         if gid not in groups:
-            raise MocapError(f"{src}: parameter {label} belongs to group {gid}, which is not "
-                             f"defined (groups: {sorted(groups)}): file corrupt")
+            raise MocapError(f"{src}: parameter {label} belongs to group {gid}, which is not defined (groups: {sorted(groups)}): file corrupt")
     return {(groups[gid], label): param for gid, label, param in items}
 
 
@@ -173,25 +171,20 @@ def _check_parameters(raw: bytes, params: dict[tuple[str, str], _Param], dec: bo
     rate = _float(raw, 20, dec)
     used = _values(params, "POINT:USED", dec)
     if not used or int(used[0]) != points:
-        raise MocapError(f"{src}: POINT:USED is {used and int(used[0])}, expected the header's "
-                         f"{points} markers (word 2): file corrupt")
+        raise MocapError(f"{src}: POINT:USED is {used and int(used[0])}, expected the header's {points} markers (word 2): file corrupt")
     scale = _values(params, "POINT:SCALE", dec)
     if not scale or (scale[0] < 0.0) != (_float(raw, 12, dec) < 0.0):
-        raise MocapError(f"{src}: POINT:SCALE is {scale and scale[0]}, the header's scale is "
-                         f"{_float(raw, 12, dec):g}: expected the same sign (negative = float data)")
+        raise MocapError(f"{src}: POINT:SCALE is {scale and scale[0]}, the header's scale is {_float(raw, 12, dec):g}: expected the same sign (negative = float data)")
     channels = int((_values(params, "ANALOG:USED", dec) or [0.0])[0])
     if analog_total != channels * per_channel:
-        raise MocapError(f"{src}: header declares {analog_total} analog samples per frame, expected "
-                         f"ANALOG:USED ({channels}) x samples per channel ({per_channel}): file corrupt")
+        raise MocapError(f"{src}: header declares {analog_total} analog samples per frame, expected ANALOG:USED ({channels}) x samples per channel ({per_channel}): file corrupt")
     for key in ("ANALOG:SCALE", "ANALOG:OFFSET"):
         found = len(_values(params, key, dec) or [])
         if channels and found < channels:
-            raise MocapError(f"{src}: {key} has {found} values, expected one per analog "
-                             f"channel ({channels}): file corrupt")
+            raise MocapError(f"{src}: {key} has {found} values, expected one per analog channel ({channels}): file corrupt")
     analog_rate = _values(params, "ANALOG:RATE", dec)
     if channels and analog_rate and abs(analog_rate[0] - rate * per_channel) > 1e-3 * rate * per_channel + 1e-6:
-        raise MocapError(f"{src}: ANALOG:RATE is {analog_rate[0]:g} Hz, expected the point rate "
-                         f"({rate:g} Hz) x {per_channel} samples per frame: file corrupt")
+        raise MocapError(f"{src}: ANALOG:RATE is {analog_rate[0]:g} Hz, expected the point rate ({rate:g} Hz) x {per_channel} samples per frame: file corrupt")
 
 
 def _check_layout(raw: bytes, size: int, src: str) -> _Layout:
@@ -207,39 +200,34 @@ def _check_layout(raw: bytes, size: int, src: str) -> _Layout:
         raise MocapError(f"{src}: not a C3D file: header byte 2 is 0x{raw[1]:02X}, expected 0x50")
     pstart = (raw[0] - 1) * _BLOCK
     if raw[0] < 2 or pstart + 4 > size:
-        raise MocapError(f"{src}: parameter block pointer is {raw[0]}, expected a block from 2 "
-                         f"to {size // _BLOCK} (file of {size} bytes)")
+        raise MocapError(f"{src}: parameter block pointer is {raw[0]}, expected a block from 2 to {size // _BLOCK} (file of {size} bytes)")
     nblocks, proc = raw[pstart + 2], raw[pstart + 3]
     if proc == _MIPS:
-        raise MocapError(f"{src}: SGI/MIPS (big-endian) C3D file; ezc3d reads only Intel and DEC "
-                         "files: convert it first (for example with the pure-Python `c3d` package)")
+        raise MocapError(f"{src}: SGI/MIPS (big-endian) C3D file; ezc3d reads only Intel and DEC files: convert it first (for example with the pure-Python `c3d` package)")
     if proc not in (_INTEL, _DEC):
-        raise MocapError(f"{src}: processor type byte is {proc} at byte {pstart + 3}, expected "
-                         f"{_INTEL} (Intel), {_DEC} (DEC) or {_MIPS} (SGI/MIPS)")
+        raise MocapError(f"{src}: processor type byte is {proc} at byte {pstart + 3}, expected {_INTEL} (Intel), {_DEC} (DEC) or {_MIPS} (SGI/MIPS)")
     pend = pstart + nblocks * _BLOCK
     if nblocks == 0 or pend > size:
-        raise MocapError(f"{src}: parameter section of {nblocks} blocks from byte {pstart} "
-                         f"does not fit in the file ({size} bytes): truncated or corrupt")
+        raise MocapError(f"{src}: parameter section of {nblocks} blocks from byte {pstart} does not fit in the file ({size} bytes): truncated or corrupt")
     _check_parameters(raw, _walk_parameters(raw, pstart, pend, src), proc == _DEC, src)
     points, analog, first, last = struct.unpack_from("<4H", raw, 2)
     data_block = struct.unpack_from("<H", raw, 16)[0]
     data_start = (data_block - 1) * _BLOCK
     if data_block * _BLOCK <= pend:
-        raise MocapError(f"{src}: data section starts at block {data_block}, inside the parameter "
-                         f"section (blocks {raw[0]} to {raw[0] + nblocks - 1}): file corrupt")
+        raise MocapError(f"{src}: data section starts at block {data_block}, inside the parameter section (blocks {raw[0]} to {raw[0] + nblocks - 1}): file corrupt")
     if data_start > size:
-        raise MocapError(f"{src}: data section starts at byte {data_start}, past the end of the "
-                         f"file ({size} bytes): truncated")
+        raise MocapError(f"{src}: data section starts at byte {data_start}, past the end of the file ({size} bytes): truncated")
     frame_bytes = (4 * points + analog) * (4 if _float(raw, 12, proc == _DEC) < 0.0 else 2)
     declared = None if last == 0xFFFF else max(last - first + 1, 0)
     whole, rest = divmod(size - data_start, frame_bytes) if frame_bytes else (0, 0)
     if declared and whole == 0:
-        raise MocapError(f"{src}: truncated: the header declares {declared} frames from byte "
-                         f"{data_start}, the file ends at byte {size} before the first frame")
+        raise MocapError(f"{src}: truncated: the header declares {declared} frames from byte {data_start}, the file ends at byte {size} before the first frame")
     if declared is not None and whole < declared and rest:
-        raise MocapError(f"{src}: truncated in frame {whole}: the header declares {declared} frames "
-                         f"of {frame_bytes} bytes from byte {data_start}, the file holds {whole} "
-                         f"whole frames and {rest} bytes of frame {whole}")
+        raise MocapError(
+            f"{src}: truncated in frame {whole}: the header declares {declared} frames "
+            f"of {frame_bytes} bytes from byte {data_start}, the file holds {whole} "
+            f"whole frames and {rest} bytes of frame {whole}"
+        )
     return _Layout(points, declared, whole)
 
 
@@ -298,11 +286,9 @@ def read_c3d(path: str | Path) -> MarkerClip:
     declared, whole = layout.declared_frames, layout.whole_frames
     expected = whole if declared is None else min(declared, whole)
     if n_frames != expected and not (declared is None and n_frames <= expected):
-        raise MocapError(f"{src}: ezc3d read {n_frames} frames, expected {expected} (header declares "
-                         f"{declared}, the file holds {whole} whole frames)")
+        raise MocapError(f"{src}: ezc3d read {n_frames} frames, expected {expected} (header declares {declared}, the file holds {whole} whole frames)")
     if declared is not None and n_frames < declared:
-        log.warning("%s: header declares %d frames, the file ends after %d whole frames: read %d",
-                    src, declared, n_frames, n_frames)
+        log.warning("%s: header declares %d frames, the file ends after %d whole frames: read %d", src, declared, n_frames, n_frames)
     if not (math.isfinite(rate) and rate > 0.0):
         raise MocapError(f"{src}: point frame rate is {rate} Hz, expected a positive number")
     names = _labels(point, n_markers, src)

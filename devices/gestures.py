@@ -59,8 +59,13 @@ def _exp3(w: FloatArray) -> FloatArray:
 
 
 def drilling(
-    seed: int = 5, duration_s: float = 6.0, rate_hz: float = 100.0, push_m: float = 0.15, noise_deg: float = 5.0,
-    noise_period_s: float = 0.2, shake_m: float = 0.005,
+    seed: int = 5,
+    duration_s: float = 6.0,
+    rate_hz: float = 100.0,
+    push_m: float = 0.15,
+    noise_deg: float = 5.0,
+    noise_period_s: float = 0.2,
+    shake_m: float = 0.005,
 ) -> Gesture:
     """The noisy drilling gesture (see the module docstring); ``seed`` fixes the noise."""
     rng = np.random.default_rng(seed)
@@ -119,8 +124,7 @@ def bvh_text(g: Gesture) -> str:
     channels = "CHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation"
     lines = ["HIERARCHY", "ROOT Hips", "{", "\tOFFSET 0.000000 0.000000 0.000000", f"\t{channels}"]
     for name in JOINTS[1:]:
-        lines += [f"\tJOINT {name}", "\t{", "\t\tOFFSET 0.000000 0.000000 0.000000", f"\t\t{channels}",
-                  "\t\tEnd Site", "\t\t{", "\t\t\tOFFSET 0.000000 0.000000 0.100000", "\t\t}", "\t}"]
+        lines += [f"\tJOINT {name}", "\t{", "\t\tOFFSET 0.000000 0.000000 0.000000", f"\t\t{channels}", "\t\tEnd Site", "\t\t{", "\t\t\tOFFSET 0.000000 0.000000 0.100000", "\t\t}", "\t}"]
     lines += ["}", "MOTION", f"Frames: {g.frames}", f"Frame Time: {1.0 / g.rate_hz:.6f}"]
     for j in range(g.frames):
         row = []

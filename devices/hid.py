@@ -37,8 +37,7 @@ PYSPACEMOUSE_SIGNS = (1, -1, -1, -1, -1, 1)
 RAW_SIGNS = (1, 1, 1, 1, 1, 1)
 VENDOR_3DCONNEXION, VENDOR_LOGITECH = 0x256F, 0x046D
 # 3Dconnexion products sold under Logitech's vendor id (spacenavd src/dev.c devid_list).
-LOGITECH_3DCONNEXION = frozenset({0xC603, 0xC605, 0xC606, 0xC621, 0xC623, 0xC625, 0xC626,
-                                  0xC627, 0xC628, 0xC629, 0xC62B, 0xC640})
+LOGITECH_3DCONNEXION = frozenset({0xC603, 0xC605, 0xC606, 0xC621, 0xC623, 0xC625, 0xC626, 0xC627, 0xC628, 0xC629, 0xC62B, 0xC640})
 Axes = tuple[float, float, float, float, float, float]
 
 
@@ -63,9 +62,15 @@ class HidSample:
 class HidSpaceMouse:
     """Decode the reports of ``device``; ``read(timeout_ms)`` returns a HidSample or None."""
 
-    def __init__(self, device: HidDevice, signs: Sequence[int] = PYSPACEMOUSE_SIGNS,
-                 axis_scale: float = AXIS_SCALE, ignore_reports: Collection[int] = (),
-                 clock_ns: Callable[[], int] = time.monotonic_ns, report_size: int = 64) -> None:
+    def __init__(
+        self,
+        device: HidDevice,
+        signs: Sequence[int] = PYSPACEMOUSE_SIGNS,
+        axis_scale: float = AXIS_SCALE,
+        ignore_reports: Collection[int] = (),
+        clock_ns: Callable[[], int] = time.monotonic_ns,
+        report_size: int = 64,
+    ) -> None:
         if len(signs) != 6 or any(s not in (-1, 1) for s in signs):
             raise ValueError(f"signs must be six values of +1 or -1, got {tuple(signs)}")
         if not axis_scale > 0:
@@ -78,8 +83,7 @@ class HidSpaceMouse:
     def __enter__(self) -> HidSpaceMouse:
         return self
 
-    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
-                 tb: TracebackType | None) -> None:
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None) -> None:
         self.close()
 
     def close(self) -> None:
@@ -112,8 +116,7 @@ class HidSpaceMouse:
         if rid == 1 and (n == 7 or n >= 13):
             self._set_axes(0, struct.unpack_from("<6h" if n >= 13 else "<3h", data, 1))
         elif rid == 1:
-            raise ProtocolError(f"HID report 1 has {n} bytes ({data.hex(' ')}); expected 7 (x y z) "
-                                "or 13 (x y z rx ry rz)")
+            raise ProtocolError(f"HID report 1 has {n} bytes ({data.hex(' ')}); expected 7 (x y z) or 13 (x y z rx ry rz)")
         elif rid == 2:
             if n < 7:
                 raise ProtocolError(f"HID report 2 has {n} bytes ({data.hex(' ')}); expected 7 (rx ry rz)")
@@ -124,12 +127,10 @@ class HidSpaceMouse:
             bits = int.from_bytes(data[1:], "little")
             self._buttons = frozenset(i for i in range(bits.bit_length()) if bits >> i & 1)
         elif rid not in self._ignore:
-            raise ProtocolError(f"unknown HID report id {rid} ({n} bytes: {data.hex(' ')}); expected "
-                                "1 (translation), 2 (rotation) or 3 (buttons)")
-        return HidSample(axes=self.axes, buttons=self._buttons,
-                         pressed=tuple(sorted(self._buttons - before)),
-                         released=tuple(sorted(before - self._buttons)),
-                         report_id=rid, received_ns=self._clock_ns())
+            raise ProtocolError(f"unknown HID report id {rid} ({n} bytes: {data.hex(' ')}); expected 1 (translation), 2 (rotation) or 3 (buttons)")
+        return HidSample(
+            axes=self.axes, buttons=self._buttons, pressed=tuple(sorted(self._buttons - before)), released=tuple(sorted(before - self._buttons)), report_id=rid, received_ns=self._clock_ns()
+        )
 
     def _set_axes(self, first: int, counts: tuple[int, ...]) -> None:
         for i, count in enumerate(counts, start=first):
@@ -139,12 +140,10 @@ class HidSpaceMouse:
 
 def _is_3dconnexion(info: dict[str, Any]) -> bool:
     vendor, product = info.get("vendor_id"), info.get("product_id")
-    return (vendor == VENDOR_3DCONNEXION or (vendor == VENDOR_LOGITECH and product in LOGITECH_3DCONNEXION)
-            or "3dconnexion" in str(info.get("manufacturer_string") or "").lower())
+    return vendor == VENDOR_3DCONNEXION or (vendor == VENDOR_LOGITECH and product in LOGITECH_3DCONNEXION) or "3dconnexion" in str(info.get("manufacturer_string") or "").lower()
 
 
-def open_hid(vendor_id: int | None = None, product_id: int | None = None,
-             **kwargs: Any) -> HidSpaceMouse:
+def open_hid(vendor_id: int | None = None, product_id: int | None = None, **kwargs: Any) -> HidSpaceMouse:
     """Open the first 3Dconnexion HID device with hidapi (``pip install hidapi``).
 
     Without ids, 3Dconnexion means vendor 0x256f, or vendor 0x046d (Logitech)
@@ -155,23 +154,18 @@ def open_hid(vendor_id: int | None = None, product_id: int | None = None,
     try:
         import hid  # type: ignore[import-not-found]
     except ImportError as exc:
-        raise DeviceUnavailable("hidapi is not installed: pip install hidapi (Debian: apt install "
-                                "libhidapi-hidraw0), or run spacenavd and use SpnavClient") from exc
+        raise DeviceUnavailable("hidapi is not installed: pip install hidapi (Debian: apt install libhidapi-hidraw0), or run spacenavd and use SpnavClient") from exc
     if not hasattr(hid, "device") or not hasattr(hid, "enumerate"):
-        raise DeviceUnavailable(f"the 'hid' module at {getattr(hid, '__file__', '?')} is not hidapi's "
-                                "(no hid.device / hid.enumerate): pip uninstall hid; pip install hidapi")
+        raise DeviceUnavailable(f"the 'hid' module at {getattr(hid, '__file__', '?')} is not hidapi's (no hid.device / hid.enumerate): pip uninstall hid; pip install hidapi")
     every = list(hid.enumerate())
     if vendor_id is None and product_id is None:
         found = [d for d in every if _is_3dconnexion(d)]
         wanted = "a 3Dconnexion device (vendor 0x256f, or 0x046d with a 3Dconnexion product)"
     else:
-        found = [d for d in every if vendor_id in (None, d.get("vendor_id"))
-                 and product_id in (None, d.get("product_id"))]
-        wanted = (f"vendor {'any' if vendor_id is None else hex(vendor_id)}, "
-                  f"product {'any' if product_id is None else hex(product_id)}")
+        found = [d for d in every if vendor_id in (None, d.get("vendor_id")) and product_id in (None, d.get("product_id"))]
+        wanted = f"vendor {'any' if vendor_id is None else hex(vendor_id)}, product {'any' if product_id is None else hex(product_id)}"
     if not found:
-        raise DeviceUnavailable(f"no HID device found for {wanted} among {len(every)} HID devices: "
-                                "is it plugged in, or held by spacenavd (then use SpnavClient)?")
+        raise DeviceUnavailable(f"no HID device found for {wanted} among {len(every)} HID devices: is it plugged in, or held by spacenavd (then use SpnavClient)?")
     info = found[0]
     device = hid.device()
     try:
@@ -180,7 +174,8 @@ def open_hid(vendor_id: int | None = None, product_id: int | None = None,
         raise DeviceUnavailable(
             f"found {info.get('product_string') or 'a device'} "
             f"({info.get('vendor_id', 0):04x}:{info.get('product_id', 0):04x}) at {info['path']!r} but "
-            f"cannot open it: {exc} (permissions on /dev/hidraw*? add a udev rule)") from exc
+            f"cannot open it: {exc} (permissions on /dev/hidraw*? add a udev rule)"
+        ) from exc
     device.set_nonblocking(1)
     return HidSpaceMouse(device, **kwargs)
 
@@ -219,12 +214,10 @@ class RecordedHid:
                 try:
                     stamp = float(tokens.pop(0))
                 except ValueError:
-                    raise SpecError(f"{self.path}:{number}: expected a timestamp in seconds, "
-                                    f"got {tokens[0]!r}") from None
+                    raise SpecError(f"{self.path}:{number}: expected a timestamp in seconds, got {tokens[0]!r}") from None
             bad = [t for t in tokens if len(t) != 2 or any(ch not in "0123456789abcdefABCDEF" for ch in t)]
             if bad or not tokens:
-                raise SpecError(f"{self.path}:{number}: expected hex bytes like '01 5e 01', "
-                                f"got {bad[0] if bad else 'nothing after the timestamp'!r}")
+                raise SpecError(f"{self.path}:{number}: expected hex bytes like '01 5e 01', got {bad[0] if bad else 'nothing after the timestamp'!r}")
             reports.append(RecordedReport(stamp, bytes.fromhex("".join(tokens)), number))
         return reports
 

@@ -46,8 +46,14 @@ class SpacenavLive:
         a = self._axes
         return [
             m.DeviceSample(
-                tick=0, device=device, seq=seq, device_time_ns=ev.received_ns, received_ns=ev.received_ns,
-                translation=(a[0], a[1], a[2]), rotation=(a[3], a[4], a[5]), buttons=self._buttons,
+                tick=0,
+                device=device,
+                seq=seq,
+                device_time_ns=ev.received_ns,
+                received_ns=ev.received_ns,
+                translation=(a[0], a[1], a[2]),
+                rotation=(a[3], a[4], a[5]),
+                buttons=self._buttons,
             )
         ]
 
@@ -98,8 +104,14 @@ class HidLive:
         now = time.monotonic_ns()
         return [
             m.DeviceSample(
-                tick=0, device=device, seq=seq, device_time_ns=sample.received_ns, received_ns=now,
-                translation=(a[0], a[1], a[2]), rotation=(a[3], a[4], a[5]), buttons=buttons,
+                tick=0,
+                device=device,
+                seq=seq,
+                device_time_ns=sample.received_ns,
+                received_ns=now,
+                translation=(a[0], a[1], a[2]),
+                rotation=(a[3], a[4], a[5]),
+                buttons=buttons,
             )
         ]
 
@@ -154,8 +166,14 @@ class NatNetLive:
                 points[name] = m.MocapPoint(position=mk.position_m)
         return [
             m.MocapFrame(
-                tick=0, device=device, seq=seq, device_time_ns=round(frame.timestamp_s * 1e9), received_ns=now,
-                frame=frame.frame_number, points=points, occluded=sorted(occluded),
+                tick=0,
+                device=device,
+                seq=seq,
+                device_time_ns=round(frame.timestamp_s * 1e9),
+                received_ns=now,
+                frame=frame.frame_number,
+                points=points,
+                occluded=sorted(occluded),
             )
         ]
 

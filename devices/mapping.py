@@ -34,12 +34,12 @@ import msgspec
 import numpy as np
 from numpy.typing import NDArray
 
-from ardoise.spec.loader import convert, parse_yaml, spec_error
 from ardoise.devices.bvh import BvhClip
 from ardoise.devices.c3d import MarkerClip
 from ardoise.devices.mocap_errors import MocapError
 from ardoise.errors import SpecError
 from ardoise.sim.model.rotations import matrix_to_quat
+from ardoise.spec.loader import convert, parse_yaml, spec_error
 
 Vec3 = tuple[float, float, float]
 
@@ -84,8 +84,7 @@ def axes_matrix(axes: tuple[str, str, str] | list[str]) -> NDArray[np.float64]:
     if sorted(np.flatnonzero(p.any(axis=0))) != [0, 1, 2]:
         raise MocapError(f"axes {list(axes)} must use each of x, y and z once")
     if round(float(np.linalg.det(p))) != 1:
-        raise MocapError(f"axes {list(axes)} mirror space (det = -1): a mirroring mapping would turn "
-                         "rotations into reflections; flip the sign of one axis")
+        raise MocapError(f"axes {list(axes)} mirror space (det = -1): a mirroring mapping would turn rotations into reflections; flip the sign of one axis")
     return p
 
 
@@ -121,13 +120,14 @@ class Mapping(ABC):
 
     def _check(self, clip: object, clip_type: type, available: tuple[str, ...], what: str) -> None:
         if not isinstance(clip, clip_type):
-            raise MocapError(f"{self.source}: a {self.kind!r} mapping needs a {clip_type.__name__}, "
-                             f"got a {type(clip).__name__}")
+            raise MocapError(f"{self.source}: a {self.kind!r} mapping needs a {clip_type.__name__}, got a {type(clip).__name__}")
         present = set(available)
         missing = [n for names in self.names.values() for n in names if n not in present]
         if missing:
-            raise MocapError(f"{self.source}: {what} missing from {clip.source}: "  # type: ignore[attr-defined]
-                             f"{', '.join(dict.fromkeys(missing))}; available: {', '.join(available)}")
+            raise MocapError(
+                f"{self.source}: {what} missing from {clip.source}: "  # type: ignore[attr-defined]
+                f"{', '.join(dict.fromkeys(missing))}; available: {', '.join(available)}"
+            )
 
     def _position(self, p: NDArray[np.float64]) -> Vec3:
         x, y, z = self.scale * (self.matrix @ p) + self.offset
@@ -139,8 +139,7 @@ class MarkerMapping(Mapping):
 
     kind = "markers"
 
-    def __init__(self, source: str, markers: dict[str, tuple[str, ...]], scale: float = 1.0,
-                 offset: Vec3 = (0.0, 0.0, 0.0), axes: tuple[str, str, str] = ("x", "y", "z")) -> None:
+    def __init__(self, source: str, markers: dict[str, tuple[str, ...]], scale: float = 1.0, offset: Vec3 = (0.0, 0.0, 0.0), axes: tuple[str, str, str] = ("x", "y", "z")) -> None:
         super().__init__(source, scale, offset, axes)
         self._markers = dict(markers)
 
@@ -168,8 +167,7 @@ class JointMapping(Mapping):
 
     kind = "joints"
 
-    def __init__(self, source: str, joints: dict[str, str], scale: float = 1.0,
-                 offset: Vec3 = (0.0, 0.0, 0.0), axes: tuple[str, str, str] = ("x", "y", "z")) -> None:
+    def __init__(self, source: str, joints: dict[str, str], scale: float = 1.0, offset: Vec3 = (0.0, 0.0, 0.0), axes: tuple[str, str, str] = ("x", "y", "z")) -> None:
         super().__init__(source, scale, offset, axes)
         self._joints = dict(joints)
 

@@ -16,8 +16,8 @@ from collections.abc import Callable
 import numpy as np
 
 from ardoise.bus import messages as m
-from ardoise.spec.launch import DeviceEntry
 from ardoise.errors import SpecError
+from ardoise.spec.launch import DeviceEntry
 
 
 class MocapPlayer:
@@ -52,18 +52,21 @@ class MocapPlayer:
     def _frame(self, device: str, seq: int, tick: int, i: int) -> m.MocapFrame:
         points, occluded = self.points(i)
         return m.MocapFrame(
-            tick=tick, device=device, seq=seq, device_time_ns=round(i * 1e9 / self.clip.rate_hz),
-            received_ns=time.monotonic_ns(), frame=self.first_frame + i, points=points, occluded=occluded,
+            tick=tick,
+            device=device,
+            seq=seq,
+            device_time_ns=round(i * 1e9 / self.clip.rate_hz),
+            received_ns=time.monotonic_ns(),
+            frame=self.first_frame + i,
+            points=points,
+            occluded=occluded,
         )
 
     def for_tick(self, device: str, tick: int, sim_time_ns: int) -> m.MocapFrame:
         return self._frame(device, tick, tick, min(tick, self.clip.frames - 1))
 
     def timeline(self, device: str) -> list[tuple[int, Callable[[int, int], m.MocapFrame]]]:
-        return [
-            (round(i * 1e9 / self.clip.rate_hz), lambda seq, tick, i=i: self._frame(device, seq, tick, i))
-            for i in range(self.clip.frames)
-        ]
+        return [(round(i * 1e9 / self.clip.rate_hz), lambda seq, tick, i=i: self._frame(device, seq, tick, i)) for i in range(self.clip.frames)]
 
 
 def mocap_player(entry: DeviceEntry) -> MocapPlayer:

@@ -48,8 +48,9 @@ import logging
 import math
 import socket
 import struct
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable, TypeVar
+from typing import TypeVar
 
 from ardoise.errors import ArdoiseError
 
@@ -160,8 +161,7 @@ _INT = _Fmt(("", "i"))
 _V3 = _Fmt(("x", "f"), ("y", "f"), ("z", "f"))
 _RB = _Fmt(("id", "i"), ("position", "3f"), ("orientation", "4f"), ("mean_error", "f"), ("params", "H"))
 _LM = _Fmt(("id", "i"), ("position", "3f"), ("size", "f"), ("params", "H"), ("residual", "f"))
-_TIMES = (("timecode", "I"), ("timecode_subframe", "I"), ("timestamp", "d"),
-          ("mid_exposure", "Q"), ("data_received", "Q"), ("transmit", "Q"))
+_TIMES = (("timecode", "I"), ("timecode_subframe", "I"), ("timestamp", "d"), ("mid_exposure", "Q"), ("data_received", "Q"), ("transmit", "Q"))
 _PRECISION = (("precision_s", "I"), ("precision_fraction", "I"))
 _END = (("params", "H"), ("end_of_data", "i"))
 _SUFFIX = {False: _Fmt(*_TIMES, *_END), True: _Fmt(*_TIMES, *_PRECISION, *_END)}
@@ -182,8 +182,7 @@ class _Reader:
                 size = struct.calcsize("<" + code)
                 if start + size > len(self.data):
                     label = f"{what} {name}" if name else what
-                    raise NatNetError(f"truncated NAT_FRAMEOFDATA at {label} (offset {start}): "
-                                      f"expected {size} bytes, {len(self.data) - start} arrived")
+                    raise NatNetError(f"truncated NAT_FRAMEOFDATA at {label} (offset {start}): expected {size} bytes, {len(self.data) - start} arrived")
                 start += size
         values = fmt.struct.unpack_from(self.data, self.offset)
         self.offset += fmt.size
@@ -192,8 +191,7 @@ class _Reader:
     def count(self, what: str, min_item: int) -> int:
         (n,) = self.take(_INT, f"{what} count")
         if n < 0 or n * min_item > self.remaining():
-            raise NatNetError(f"absurd {what} count {n} at offset {self.offset - 4}: needs at least "
-                              f"{max(n, 0) * min_item} bytes, {self.remaining()} remain (or the packet was cut)")
+            raise NatNetError(f"absurd {what} count {n} at offset {self.offset - 4}: needs at least {max(n, 0) * min_item} bytes, {self.remaining()} remain (or the packet was cut)")
         return n
 
     def skip(self, size: int, what: str) -> None:
@@ -202,11 +200,10 @@ class _Reader:
         self.offset += size
 
     def cstring(self, what: str) -> str:
-        end = bytes(self.data[self.offset:]).find(b"\0")
+        end = bytes(self.data[self.offset :]).find(b"\0")
         if end < 0:
-            raise NatNetError(f"truncated NAT_FRAMEOFDATA at {what} (offset {self.offset}): "
-                              f"no NUL terminator in the {self.remaining()} bytes left")
-        text = bytes(self.data[self.offset:self.offset + end]).decode("utf-8", errors="replace")
+            raise NatNetError(f"truncated NAT_FRAMEOFDATA at {what} (offset {self.offset}): no NUL terminator in the {self.remaining()} bytes left")
+        text = bytes(self.data[self.offset : self.offset + end]).decode("utf-8", errors="replace")
         self.offset += end + 1
         return text
 
@@ -236,8 +233,7 @@ def _rigid_body(r: _Reader, what: str) -> RigidBody:
     at = r.offset
     i, x, y, z, qx, qy, qz, qw, err, params = r.take(_RB, what)
     if not all(math.isfinite(v) for v in (x, y, z, qx, qy, qz, qw)):
-        raise NatNetError(f"{what} (id {i}, offset {at}) has a non-finite pose: position ({x}, {y}, {z}), "
-                          f"orientation ({qx}, {qy}, {qz}, {qw}); frame rejected")
+        raise NatNetError(f"{what} (id {i}, offset {at}) has a non-finite pose: position ({x}, {y}, {z}), orientation ({qx}, {qy}, {qz}, {qw}); frame rejected")
     return RigidBody(i, (x, y, z), (qx, qy, qz, qw), err, bool(params & 0x01))
 
 
@@ -293,12 +289,27 @@ def unpack_frame(payload: bytes, version: tuple[int, int] = (4, 1)) -> Frame:
     plates, devices = _skip(r, "force plate", sized), _skip(r, "device", sized)
     suffix = dict(zip((name for name, _ in _SUFFIX[sized].fields), r.take(_SUFFIX[sized], "suffix")))
     if r.remaining():
-        raise NatNetError(f"NAT_FRAMEOFDATA decoded as NatNet {major}.{minor} ends at offset {r.offset} "
-                          f"but the payload has {len(payload)} bytes: wrong version?")
-    return Frame(number, suffix["timestamp"], bodies, sets, unlabeled, skeletons, labeled, assets, plates,
-                 devices, suffix["timecode"], suffix["timecode_subframe"], suffix["mid_exposure"],
-                 suffix["data_received"], suffix["transmit"], suffix.get("precision_s", 0),
-                 suffix.get("precision_fraction", 0), suffix["params"])
+        raise NatNetError(f"NAT_FRAMEOFDATA decoded as NatNet {major}.{minor} ends at offset {r.offset} but the payload has {len(payload)} bytes: wrong version?")
+    return Frame(
+        number,
+        suffix["timestamp"],
+        bodies,
+        sets,
+        unlabeled,
+        skeletons,
+        labeled,
+        assets,
+        plates,
+        devices,
+        suffix["timecode"],
+        suffix["timecode_subframe"],
+        suffix["mid_exposure"],
+        suffix["data_received"],
+        suffix["transmit"],
+        suffix.get("precision_s", 0),
+        suffix.get("precision_fraction", 0),
+        suffix["params"],
+    )
 
 
 def _pack_rb(b: RigidBody) -> bytes:
@@ -310,8 +321,7 @@ def pack_frame(frame: Frame, version: tuple[int, int] = (4, 1)) -> bytes:
     major, minor = _check_version(version)
     sized = (major, minor) >= (4, 1)
     if frame.asset_count or frame.force_plate_count or frame.device_count:
-        raise NatNetError("pack_frame writes empty asset, force plate and device blocks, got counts "
-                          f"{frame.asset_count}, {frame.force_plate_count}, {frame.device_count}")
+        raise NatNetError(f"pack_frame writes empty asset, force plate and device blocks, got counts {frame.asset_count}, {frame.force_plate_count}, {frame.device_count}")
     out = [_I32.pack(frame.frame_number)]
 
     def block(count: int, content: bytes) -> None:
@@ -325,19 +335,18 @@ def pack_frame(frame: Frame, version: tuple[int, int] = (4, 1)) -> bytes:
     block(len(sets), b"".join(sets))
     block(len(frame.unlabeled_markers), b"".join(_V3.struct.pack(*m) for m in frame.unlabeled_markers))
     block(len(frame.rigid_bodies), b"".join(_pack_rb(b) for b in frame.rigid_bodies))
-    block(len(frame.skeletons), b"".join(_I32.pack(s.id) + _I32.pack(len(s.rigid_bodies))
-                                         + b"".join(_pack_rb(b) for b in s.rigid_bodies) for s in frame.skeletons))
+    block(len(frame.skeletons), b"".join(_I32.pack(s.id) + _I32.pack(len(s.rigid_bodies)) + b"".join(_pack_rb(b) for b in s.rigid_bodies) for s in frame.skeletons))
     if sized:
         block(0, b"")  # assets
-    block(len(frame.labeled_markers), b"".join(
-        _LM.struct.pack(m.id, *m.position_m, m.size_m, (m.params & ~1) | int(m.occluded), m.residual_m)
-        for m in frame.labeled_markers))
+    block(len(frame.labeled_markers), b"".join(_LM.struct.pack(m.id, *m.position_m, m.size_m, (m.params & ~1) | int(m.occluded), m.residual_m) for m in frame.labeled_markers))
     block(0, b"")  # force plates
     block(0, b"")  # devices
     precision = (frame.precision_timestamp_s, frame.precision_timestamp_fraction) if sized else ()
-    out.append(_SUFFIX[sized].struct.pack(
-        frame.timecode, frame.timecode_subframe, frame.timestamp_s, frame.camera_mid_exposure_ticks,
-        frame.camera_data_received_ticks, frame.transmit_ticks, *precision, frame.params, 0))
+    out.append(
+        _SUFFIX[sized].struct.pack(
+            frame.timecode, frame.timecode_subframe, frame.timestamp_s, frame.camera_mid_exposure_ticks, frame.camera_data_received_ticks, frame.transmit_ticks, *precision, frame.params, 0
+        )
+    )
     return b"".join(out)
 
 
@@ -354,9 +363,8 @@ def unpack_message(data: bytes) -> tuple[int, bytes]:
         raise NatNetError(f"truncated packet: header needs 4 bytes, {len(data)} arrived")
     message_id, n = _HEADER.unpack_from(data)
     if len(data) - 4 < n:
-        raise NatNetError(f"truncated packet: message {message_id} announces {n} payload bytes, "
-                          f"{len(data) - 4} arrived")
-    return message_id, bytes(data[4:4 + n])
+        raise NatNetError(f"truncated packet: message {message_id} announces {n} payload bytes, {len(data) - 4} arrived")
+    return message_id, bytes(data[4 : 4 + n])
 
 
 def pack_connect(requested: Version4 = (0, 0, 0, 0), client_name: str = "Ping") -> bytes:
@@ -364,7 +372,7 @@ def pack_connect(requested: Version4 = (0, 0, 0, 0), client_name: str = "Ping") 
     +264 subscribedDataOnly, +265 uint8[4] requested bitstream (0.0.0.0: the server's), then
     zeros to 271 bytes."""
     payload, name = bytearray(271), client_name.encode()[:255]
-    payload[:len(name)] = name
+    payload[: len(name)] = name
     payload[265:269] = bytes(requested)
     return pack_message(NAT_CONNECT, bytes(payload))
 
@@ -378,8 +386,7 @@ def unpack_connect(payload: bytes) -> tuple[str, Version4 | None]:
 def pack_server_info(info: ServerInfo) -> bytes:
     """NAT_SERVERINFO payload (279 bytes, layout in :class:`ServerInfo`)."""
     group = socket.inet_aton(info.multicast_group)
-    return (_SERVER_BASE.pack(info.app_name.encode()[:255], *info.app_version, *info.natnet_version)
-            + _SERVER_EXT.pack(info.high_res_clock_hz, info.data_port, int(info.multicast), *group))
+    return _SERVER_BASE.pack(info.app_name.encode()[:255], *info.app_version, *info.natnet_version) + _SERVER_EXT.pack(info.high_res_clock_hz, info.data_port, int(info.multicast), *group)
 
 
 def unpack_server_info(payload: bytes) -> ServerInfo:
@@ -390,6 +397,5 @@ def unpack_server_info(payload: bytes) -> ServerInfo:
     info = ServerInfo(name, tuple(raw[1:5]), tuple(raw[5:9]))  # type: ignore[arg-type]
     if len(payload) >= _SERVER_BASE.size + _SERVER_EXT.size:
         clock, port, multicast, *group = _SERVER_EXT.unpack_from(payload, _SERVER_BASE.size)
-        info = ServerInfo(info.app_name, info.app_version, info.natnet_version, clock, port,
-                          bool(multicast), socket.inet_ntoa(bytes(group)))
+        info = ServerInfo(info.app_name, info.app_version, info.natnet_version, clock, port, bool(multicast), socket.inet_ntoa(bytes(group)))
     return info

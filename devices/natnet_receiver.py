@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import logging
 import socket
-from collections import deque
 import time
+from collections import deque
 from types import TracebackType
 
 from ardoise.devices.natnet import (
@@ -37,9 +37,9 @@ class NatNetReceiver:
     :meth:`reset_sequence`.
     """
 
-    def __init__(self, local_port: int, server: tuple[str, int] | None = None,
-                 multicast_group: str | None = None, version: tuple[int, int] = (4, 1),
-                 local_ip: str = "127.0.0.1", connect_timeout_s: float = 2.0) -> None:
+    def __init__(
+        self, local_port: int, server: tuple[str, int] | None = None, multicast_group: str | None = None, version: tuple[int, int] = (4, 1), local_ip: str = "127.0.0.1", connect_timeout_s: float = 2.0
+    ) -> None:
         self._version = _check_version(version)
         self._port, self._server, self._group, self._ip = local_port, server, multicast_group, local_ip
         self._connect_timeout_s = connect_timeout_s
@@ -67,8 +67,7 @@ class NatNetReceiver:
             if self._group:
                 sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
                 sock.bind((self._group, self._port))
-                sock.setsockopt(socket.IPPROTO_IP, socket.IP_ADD_MEMBERSHIP,
-                                socket.inet_aton(self._group) + socket.inet_aton(self._ip))
+                sock.setsockopt(socket.IPPROTO_IP, socket.IP_ADD_MEMBERSHIP, socket.inet_aton(self._group) + socket.inet_aton(self._ip))
             else:
                 sock.bind((self._ip, self._port))
             if self._server is not None:
@@ -81,8 +80,7 @@ class NatNetReceiver:
             raise
         return self
 
-    def __exit__(self, kind: type[BaseException] | None, value: BaseException | None,
-                 tb: TracebackType | None) -> None:
+    def __exit__(self, kind: type[BaseException] | None, value: BaseException | None, tb: TracebackType | None) -> None:
         self.close()
 
     def close(self) -> None:
@@ -120,8 +118,7 @@ class NatNetReceiver:
                 self.server_info = unpack_server_info(payload)
                 self._version = _check_version(self.server_info.version)
                 return
-        raise NatNetError(f"no NAT_SERVERINFO from {server[0]}:{server[1]} within "
-                          f"{self._connect_timeout_s} s of sending NAT_CONNECT")
+        raise NatNetError(f"no NAT_SERVERINFO from {server[0]}:{server[1]} within {self._connect_timeout_s} s of sending NAT_CONNECT")
 
     def recv_frame(self, timeout_s: float) -> Frame | None:
         """The next accepted frame, or None once ``timeout_s`` has passed without one."""

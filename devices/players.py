@@ -21,8 +21,14 @@ class TrackPlayer:
     def _sample(self, device: str, seq: int, tick: int, time_ns: int) -> m.DeviceSample:
         row = self.track.at(time_ns / 1e9)
         return m.DeviceSample(
-            tick=tick, device=device, seq=seq, device_time_ns=time_ns, received_ns=time.monotonic_ns(),
-            translation=row.translation, rotation=row.rotation, buttons=row.buttons,
+            tick=tick,
+            device=device,
+            seq=seq,
+            device_time_ns=time_ns,
+            received_ns=time.monotonic_ns(),
+            translation=row.translation,
+            rotation=row.rotation,
+            buttons=row.buttons,
         )
 
     def for_tick(self, device: str, tick: int, sim_time_ns: int) -> m.DeviceSample:

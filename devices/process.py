@@ -10,9 +10,9 @@ from ardoise.devices.sources import button_actions, source_for
 def main(argv: list[str] | None = None) -> int:
     import logging
 
-    from ardoise.spec import launch as launchfile
     from ardoise.bus import process
     from ardoise.errors import ArdoiseError
+    from ardoise.spec import launch as launchfile
 
     p = process.parser("ardoise device", "a device bridge: replays an input track")
     p.add_argument("name")

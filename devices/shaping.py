@@ -38,8 +38,7 @@ def _per_axis(name: str, value: float | Sequence[float]) -> tuple[float, ...]:
         return (float(value),) * 6
     values = tuple(float(v) for v in value)
     if len(values) != 6:
-        raise InvalidParameter(f"{name} must be one number or a list of 6 (x y z rx ry rz), "
-                               f"got {len(values)} values")
+        raise InvalidParameter(f"{name} must be one number or a list of 6 (x y z rx ry rz), got {len(values)} values")
     return values
 
 
@@ -50,9 +49,7 @@ def _clamp(v: float) -> float:
 class Shaping:
     """Dead zone, sensitivity, axis map with signs, and clamping for one device."""
 
-    def __init__(self, dead_zone: float | Sequence[float] = 0.05,
-                 sensitivity: float | Sequence[float] = 1.0,
-                 axes: Sequence[str] = AXIS_NAMES, full_scale: float = FULL_SCALE) -> None:
+    def __init__(self, dead_zone: float | Sequence[float] = 0.05, sensitivity: float | Sequence[float] = 1.0, axes: Sequence[str] = AXIS_NAMES, full_scale: float = FULL_SCALE) -> None:
         self._dead = _per_axis("dead_zone", dead_zone)
         self._sens = _per_axis("sensitivity", sensitivity)
         for i, d in enumerate(self._dead):
@@ -60,8 +57,7 @@ class Shaping:
                 raise InvalidParameter(f"dead_zone for {AXIS_NAMES[i]} must be in [0, 1), got {d}")
         for i, s in enumerate(self._sens):
             if not (math.isfinite(s) and s >= 0.0):
-                raise InvalidParameter(f"sensitivity for {AXIS_NAMES[i]} must be a finite number >= 0 "
-                                       f"(write '-{AXIS_NAMES[i]}' in axes to invert), got {s}")
+                raise InvalidParameter(f"sensitivity for {AXIS_NAMES[i]} must be a finite number >= 0 (write '-{AXIS_NAMES[i]}' in axes to invert), got {s}")
         if not (math.isfinite(full_scale) and full_scale > 0):
             raise InvalidParameter(f"full_scale must be a finite number of counts > 0, got {full_scale}")
         self._full_scale = float(full_scale)
@@ -79,12 +75,10 @@ class Shaping:
             sign = -1.0 if name.startswith("-") else 1.0
             name = name.lstrip("+-")
             if name not in AXIS_NAMES:
-                raise InvalidParameter(f"axes[{i}]: expected one of {', '.join(AXIS_NAMES)} with an "
-                                       f"optional '-', got {text!r}")
+                raise InvalidParameter(f"axes[{i}]: expected one of {', '.join(AXIS_NAMES)} with an optional '-', got {text!r}")
             src = AXIS_NAMES.index(name)
             if src in sources:
-                raise InvalidParameter(f"axes names {name!r} twice (axes[{sources[src]}] and axes[{i}]); "
-                                       "each device axis must appear once")
+                raise InvalidParameter(f"axes names {name!r} twice (axes[{sources[src]}] and axes[{i}]); each device axis must appear once")
             sources[src] = i
             out.append((src, sign))
         return tuple(out)
@@ -138,29 +132,32 @@ class Action:
     value: float | None = None
 
 
-FORMS = {"pause": "pause:<agent>", "work": "work:<agent>", "rate": "rate:<agent>:<value>",
-         "delta_pos": "delta_pos:<value>", "delta_or": "delta_or:<value>",
-         "guide_on": "guide_on:<guide>", "guide_off": "guide_off:<guide>"}
+FORMS = {
+    "pause": "pause:<agent>",
+    "work": "work:<agent>",
+    "rate": "rate:<agent>:<value>",
+    "delta_pos": "delta_pos:<value>",
+    "delta_or": "delta_or:<value>",
+    "guide_on": "guide_on:<guide>",
+    "guide_off": "guide_off:<guide>",
+}
 _AGENT = re.compile(r"[A-Za-z][A-Za-z0-9_-]*\Z")
 
 
 def parse_action(button: int, text: str) -> Action:
     """Parse ``"rate:attraction:1"`` and the like; errors name the button and the action."""
     if not isinstance(text, str):
-        raise InvalidParameter(f"button {button}: expected an action string like 'pause:operator', "
-                               f"got {text!r}")
+        raise InvalidParameter(f"button {button}: expected an action string like 'pause:operator', got {text!r}")
     kind, *args = text.strip().split(":")
     if kind not in FORMS:
-        raise InvalidParameter(f"button {button}: unknown action {kind!r} in {text!r}; expected one of "
-                               + ", ".join(FORMS.values()))
+        raise InvalidParameter(f"button {button}: unknown action {kind!r} in {text!r}; expected one of " + ", ".join(FORMS.values()))
     wants_agent = kind in ("pause", "work", "rate", "guide_on", "guide_off")
     wants_value = kind in ("rate", "delta_pos", "delta_or")
     if len(args) != wants_agent + wants_value:
         raise InvalidParameter(f"button {button}: bad action {text!r}; expected {FORMS[kind]}")
     agent = args[0].strip() if wants_agent else None
     if agent is not None and not _AGENT.match(agent):
-        raise InvalidParameter(f"button {button}: bad agent name {agent!r} in {text!r}; expected a "
-                               "letter then letters, digits, '_' or '-'")
+        raise InvalidParameter(f"button {button}: bad agent name {agent!r} in {text!r}; expected a letter then letters, digits, '_' or '-'")
     value = None
     if wants_value:
         try:
@@ -169,8 +166,7 @@ def parse_action(button: int, text: str) -> Action:
             value = math.nan
         if not (math.isfinite(value) and value > 0):
             unit = {"delta_pos": " [m]", "delta_or": " [rad]"}.get(kind, "")
-            raise InvalidParameter(f"button {button}: bad value {args[-1]!r} in {text!r}; expected a "
-                                   f"finite number > 0{unit}")
+            raise InvalidParameter(f"button {button}: bad value {args[-1]!r} in {text!r}; expected a finite number > 0{unit}")
     return Action(kind, agent, value)
 
 

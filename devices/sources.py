@@ -5,12 +5,12 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from ardoise.bus import messages as m
-from ardoise.spec.launch import DeviceEntry
 from ardoise.devices.live import HidLive, NatNetLive, SpacenavLive
 from ardoise.devices.players import RecordingPlayer, TrackPlayer
 from ardoise.devices.shaping import ButtonMap, Shaping
 from ardoise.devices.track import Track
 from ardoise.errors import SpecError
+from ardoise.spec.launch import DeviceEntry
 
 
 def shaping_of(entry: DeviceEntry) -> Shaping:

@@ -56,9 +56,15 @@ HANDSHAKE = REQ_TAG | 0x5500
 STR_CHUNK, STR_CONT = 24, 0x10000
 REQ_SET_NAME, REQ_DEV_NAME, REQ_DEV_PATH = 0x1000, 0x2000, 0x2001
 REQ_DEV_NAXES, REQ_DEV_NBUTTONS, REQ_DEV_USBID, REQ_DEV_TYPE = 0x2002, 0x2003, 0x2004, 0x2005
-REQ_NAMES = {REQ_SET_NAME: "SET_NAME", REQ_DEV_NAME: "DEV_NAME", REQ_DEV_PATH: "DEV_PATH",
-             REQ_DEV_NAXES: "DEV_NAXES", REQ_DEV_NBUTTONS: "DEV_NBUTTONS",
-             REQ_DEV_USBID: "DEV_USBID", REQ_DEV_TYPE: "DEV_TYPE"}
+REQ_NAMES = {
+    REQ_SET_NAME: "SET_NAME",
+    REQ_DEV_NAME: "DEV_NAME",
+    REQ_DEV_PATH: "DEV_PATH",
+    REQ_DEV_NAXES: "DEV_NAXES",
+    REQ_DEV_NBUTTONS: "DEV_NBUTTONS",
+    REQ_DEV_USBID: "DEV_USBID",
+    REQ_DEV_TYPE: "DEV_TYPE",
+}
 
 
 @dataclass(frozen=True)
@@ -135,9 +141,9 @@ class SpnavClient:
     stamps events (``received_ns``). Not thread-safe: one reader per client.
     """
 
-    def __init__(self, path: str | os.PathLike[str] | None = None, timeout_s: float = 0.4,
-                 handshake_timeout_s: float = 0.3, client_name: str | None = "ardoise",
-                 clock_ns: Callable[[], int] = time.monotonic_ns) -> None:
+    def __init__(
+        self, path: str | os.PathLike[str] | None = None, timeout_s: float = 0.4, handshake_timeout_s: float = 0.3, client_name: str | None = "ardoise", clock_ns: Callable[[], int] = time.monotonic_ns
+    ) -> None:
         _check_timeout("timeout_s", timeout_s)
         _check_timeout("handshake_timeout_s", handshake_timeout_s)
         self._from_env = path is None and bool(os.environ.get("SPNAV_SOCKET"))
@@ -172,8 +178,7 @@ class SpnavClient:
     def __enter__(self) -> SpnavClient:
         return self.connect()
 
-    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
-                 tb: TracebackType | None) -> None:
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None) -> None:
         self.close()
 
     def connect(self) -> SpnavClient:
@@ -204,8 +209,7 @@ class SpnavClient:
         if isinstance(exc, FileNotFoundError):
             return f"no spacenavd socket at {self._path}{src} (set SPNAV_SOCKET or start spacenavd)"
         if isinstance(exc, ConnectionRefusedError):
-            return (f"spacenavd socket at {self._path}{src} refused the connection: a stale "
-                    "socket left by a stopped daemon? (restart spacenavd or set SPNAV_SOCKET)")
+            return f"spacenavd socket at {self._path}{src} refused the connection: a stale socket left by a stopped daemon? (restart spacenavd or set SPNAV_SOCKET)"
         return f"cannot connect to spacenavd at {self._path}{src}: {exc.strerror or exc}"
 
     def close(self) -> None:
@@ -230,7 +234,7 @@ class SpnavClient:
         self._require_v1("SET_NAME")
         for start in range(0, len(raw), STR_CHUNK):
             remaining = (len(raw) - start) | (STR_CONT if start else 0)
-            chunk = raw[start:start + STR_CHUNK].ljust(STR_CHUNK, b"\0")
+            chunk = raw[start : start + STR_CHUNK].ljust(STR_CHUNK, b"\0")
             self._send(struct.pack("<i", REQ_TAG | REQ_SET_NAME) + chunk + struct.pack("<i", remaining))
 
     def request(self, code: int, data: Sequence[int] = ()) -> tuple[int, ...]:
@@ -249,13 +253,16 @@ class SpnavClient:
         """Name, path, axes, buttons, USB id and type of the daemon's device (v1 only)."""
         name = self._request_str(REQ_DEV_NAME)
         if name is None:
-            raise DeviceUnavailable(f"spacenavd at {self._path} has no device "
-                                    "(DEV_NAME answered a negative status)")
+            raise DeviceUnavailable(f"spacenavd at {self._path} has no device (DEV_NAME answered a negative status)")
         usb = self.request(REQ_DEV_USBID)
-        return DeviceInfo(name=name, path=self._request_str(REQ_DEV_PATH) or "",
-                          n_axes=self._int(REQ_DEV_NAXES, 6), n_buttons=self._int(REQ_DEV_NBUTTONS, 2),
-                          usb_id=(usb[0], usb[1]) if usb[6] >= 0 else None,
-                          device_type=self._int(REQ_DEV_TYPE, -1))
+        return DeviceInfo(
+            name=name,
+            path=self._request_str(REQ_DEV_PATH) or "",
+            n_axes=self._int(REQ_DEV_NAXES, 6),
+            n_buttons=self._int(REQ_DEV_NBUTTONS, 2),
+            usb_id=(usb[0], usb[1]) if usb[6] >= 0 else None,
+            device_type=self._int(REQ_DEV_TYPE, -1),
+        )
 
     def _int(self, code: int, default: int) -> int:
         words = self.request(code)
@@ -270,14 +277,13 @@ class SpnavClient:
         total = expect = words[6] & 0xFFFF
         out = bytearray()
         while True:
-            out += struct.pack("<6i", *words[:6])[:min(expect, STR_CHUNK)]
+            out += struct.pack("<6i", *words[:6])[: min(expect, STR_CHUNK)]
             expect = total - len(out)
             if expect <= 0:
                 return out.decode(errors="replace")
             words = self._await_response(code, time.monotonic() + self._timeout_s)
             if words[6] != expect | STR_CONT:
-                raise ProtocolError(f"{REQ_NAMES[code]}: expected {expect} bytes still to come, "
-                                    f"got a packet announcing {words[6] & 0xFFFF}")
+                raise ProtocolError(f"{REQ_NAMES[code]}: expected {expect} bytes still to come, got a packet announcing {words[6] & 0xFFFF}")
 
     def _await_response(self, code: int, deadline: float) -> tuple[int, ...]:
         while True:
@@ -287,18 +293,15 @@ class SpnavClient:
                     return words[1:]
                 self._stray += 1
             if not self._pump(deadline):
-                raise DeviceError(f"spacenavd at {self._path} sent no response to "
-                                  f"{REQ_NAMES.get(code, hex(code))} within {self._timeout_s} s")
+                raise DeviceError(f"spacenavd at {self._path} sent no response to {REQ_NAMES.get(code, hex(code))} within {self._timeout_s} s")
 
     def _require_v1(self, what: str) -> None:
         if self._protocol != 1:
-            raise DeviceError(f"{what} needs spacenavd protocol v1, but the daemon at "
-                              f"{self._path} speaks v{self._protocol} (spacenavd < 1.0?)")
+            raise DeviceError(f"{what} needs spacenavd protocol v1, but the daemon at {self._path} speaks v{self._protocol} (spacenavd < 1.0?)")
 
     def _require_open(self) -> socket.socket:
         if self._sock is None:
-            raise DeviceClosed(f"connection to spacenavd at {self._path} is closed: "
-                               f"{self._closed_reason or 'connect() was not called'}")
+            raise DeviceClosed(f"connection to spacenavd at {self._path} is closed: {self._closed_reason or 'connect() was not called'}")
         return self._sock
 
     def _send(self, data: bytes) -> None:
@@ -339,8 +342,7 @@ class SpnavClient:
             (head,) = struct.unpack_from("<i", buf)
             if head & ~0xFF == HANDSHAKE:  # only ever at a packet boundary
                 if not self._awaiting_handshake:
-                    raise ProtocolError(f"spacenavd at {self._path} answered the v1 handshake after "
-                                        f"{self._handshake_timeout_s} s; raise handshake_timeout_s")
+                    raise ProtocolError(f"spacenavd at {self._path} answered the v1 handshake after {self._handshake_timeout_s} s; raise handshake_timeout_s")
                 self._protocol, self._awaiting_handshake = min(head & 0xFF, 1), False
                 del buf[:4]
                 continue
@@ -359,7 +361,6 @@ class SpnavClient:
         if w[0] in (1, 2):
             return ButtonEvent(button=w[1], pressed=w[0] == 1, received_ns=now_ns)
         if w[0] == 3 and w[1] in (0, 1):
-            return DeviceEvent(added=w[1] == 0, device_id=w[2], device_type=w[3],
-                               usb_vendor=w[4], usb_product=w[5], received_ns=now_ns)
+            return DeviceEvent(added=w[1] == 0, device_id=w[2], device_type=w[3], usb_vendor=w[4], usb_product=w[5], received_ns=now_ns)
         self._unknown += 1
         return UnknownEvent(type=w[0], data=tuple(w[1:]), received_ns=now_ns)

@@ -49,7 +49,7 @@ class Track:
         return self.rows[max(i, 0)]
 
     @classmethod
-    def load(cls, path: str | Path) -> "Track":
+    def load(cls, path: str | Path) -> Track:
         p = Path(path)
         try:
             text = p.read_text(encoding="utf-8")

@@ -23,7 +23,7 @@ from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from ardoise.bus.process import describe_exit, exit_status
+from ardoise.bus.process import describe_exit
 
 _PR_SET_PDEATHSIG = 1
 
@@ -112,8 +112,12 @@ class Group:
         env.update(child.env)
         env.setdefault("PYTHONUNBUFFERED", "1")
         child.popen = subprocess.Popen(
-            child.argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-            env=env, preexec_fn=_die_with_parent,
+            child.argv,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            stdin=subprocess.DEVNULL,
+            env=env,
+            preexec_fn=_die_with_parent,
         )
         child.returncode = None
         child.drained = threading.Event()

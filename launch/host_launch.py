@@ -20,15 +20,14 @@ from pathlib import Path
 
 import msgspec
 
-from ardoise.launch import hosts as hosts_mod
-from ardoise.bus import keys
-from ardoise.spec import launch as launchfile
-from ardoise.bus import seal
-from ardoise.launch import security
+from ardoise.bus import keys, seal
 from ardoise.bus.blackboard import Bus
-from ardoise.launch.group import Group
 from ardoise.bus.session import BusConfig, open_session
 from ardoise.errors import ArdoiseError
+from ardoise.launch import hosts as hosts_mod
+from ardoise.launch import security
+from ardoise.launch.group import Group
+from ardoise.spec import launch as launchfile
 
 DISCOVER_S = 60.0  # how long another host waits for the primary's run to appear
 
@@ -50,7 +49,9 @@ def discover_run(launch: launchfile.Launch, host: str, deadline_s: float = DISCO
         fragment = security.client_config(security.router_user(host), sec, secrets)
         if tls:
             ca, cert, key = secrets.host_files(host)
-            fragment.setdefault("transport", {})["link"] = {"tls": {"root_ca_certificate": str(ca), "connect_certificate": str(cert), "connect_private_key": str(key), "enable_mtls": True, "verify_name_on_connect": True}}
+            fragment.setdefault("transport", {})["link"] = {
+                "tls": {"root_ca_certificate": str(ca), "connect_certificate": str(cert), "connect_private_key": str(key), "enable_mtls": True, "verify_name_on_connect": True}
+            }
     with tempfile.TemporaryDirectory(prefix="ardoise-discover-") as tmp:  # the same config-file path as every process's
         conf = BusConfig(mode="client", listen=[], connect=[hosts_mod.endpoint(hosts[primary], tls)], config_file=str(security.write_config(Path(tmp) / "discover.json5", fragment)))
         return _discover(conf, spec.run, host, primary, deadline_s)
@@ -131,12 +132,21 @@ def run(launch: launchfile.Launch, host: str | None, out_dir: Path, recording: P
     t0 = time.monotonic()
     run_key = _run_key(launch)
     kids = children_of(
-        launch, launch_json, [], recording, view=run_dir / "view.rrd" if (view and primary) else None,
-        bus_of=lambda name: plan.child_configs[name].to_args() if name in plan.child_configs else [], only=set(plan.local),
+        launch,
+        launch_json,
+        [],
+        recording,
+        view=run_dir / "view.rrd" if (view and primary) else None,
+        bus_of=lambda name: plan.child_configs[name].to_args() if name in plan.child_configs else [],
+        only=set(plan.local),
         run_key=run_key,
     )
     group = Group(kids, out=out)
-    group.say(f"host {host}: router on {', '.join(plan.router.listen)}" + (f", linked to {', '.join(plan.router.connect)}" if plan.router.connect else "") + f"; run {launch.run_id}; here: {', '.join(plan.local) or 'nothing'}")
+    group.say(
+        f"host {host}: router on {', '.join(plan.router.listen)}"
+        + (f", linked to {', '.join(plan.router.connect)}" if plan.router.connect else "")
+        + f"; run {launch.run_id}; here: {', '.join(plan.local) or 'nothing'}"
+    )
     with Bus(plan.router, launch.run_id, launcher_name(host), seal=seal.Seal(seal.parse_key(run_key) if run_key else None)) as bus:
         bus.declare_alive()  # the run's announcement (another host finds the run id through it)
         watch = RunWatch(bus)  # before any process here starts (the sim too, on its host)
@@ -147,6 +157,7 @@ def run(launch: launchfile.Launch, host: str | None, out_dir: Path, recording: P
             group.say(f"host {host}: no process placed here")
         else:
             if not primary:  # the run ended: this host's processes stop at the stop tick, or are stopped
+
                 def linger() -> None:
                     if ended.wait() and not finished.wait(10.0):
                         stop.set()

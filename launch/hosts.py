@@ -34,11 +34,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from ardoise.launch import access as access_mod
-from ardoise.spec import launch as launchfile
-from ardoise.launch import security
 from ardoise.bus.session import BusConfig, free_port
 from ardoise.errors import SpecError
+from ardoise.launch import access as access_mod
+from ardoise.launch import security
+from ardoise.spec import launch as launchfile
 
 LOCAL = "local"
 

@@ -37,16 +37,14 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ardoise.bus import keys
-from ardoise.spec import launch as launchfile
+from ardoise.bus import keys, seal
 from ardoise.bus import messages as m
-from ardoise.bus import seal
 from ardoise.bus.blackboard import Bus
-from ardoise.bus.process import EXIT_ABORTED, EXIT_FAILED, EXIT_INPUT, EXIT_INTERRUPTED, EXIT_NO_GOAL, STOP_LEVEL, describe_exit, exit_status
-from ardoise.launch.group import Child, Group, python_argv
+from ardoise.bus.process import EXIT_ABORTED, EXIT_FAILED, EXIT_INTERRUPTED, STOP_LEVEL, describe_exit, exit_status
 from ardoise.bus.session import BusConfig, free_port
 from ardoise.errors import ArdoiseError
-
+from ardoise.launch.group import Child, Group, python_argv
+from ardoise.spec import launch as launchfile
 
 SIM = "sim"  # the only writer whose outcome the launcher believes
 ALIVE_S = 60.0

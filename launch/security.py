@@ -29,9 +29,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ardoise.bus import keys
-from ardoise.spec import launch as launchfile
-from ardoise.launch.access import Access
 from ardoise.errors import SpecError
+from ardoise.launch.access import Access
+from ardoise.spec import launch as launchfile
 
 USERS = "users.txt"
 CA = "ca.pem"
@@ -49,8 +49,8 @@ def certs_dir(launch: launchfile.Launch) -> Path:
 
 # -- generation -----------------------------------------------------------------------------------
 def _name(common: str):  # type: ignore[no-untyped-def]
-    from cryptography.x509.oid import NameOID
     from cryptography import x509
+    from cryptography.x509.oid import NameOID
 
     return x509.Name([x509.NameAttribute(NameOID.ORGANIZATION_NAME, "ardoise"), x509.NameAttribute(NameOID.COMMON_NAME, common)])
 
@@ -89,15 +89,33 @@ def generate(launch: launchfile.Launch, out: Path, users: list[str], days: int =
 
     out.mkdir(parents=True, exist_ok=True)
     out.chmod(0o700)
-    now = _dt.datetime.now(_dt.timezone.utc) - _dt.timedelta(minutes=5)
+    now = _dt.datetime.now(_dt.UTC) - _dt.timedelta(minutes=5)
     until = now + _dt.timedelta(days=days)
     ca_key = ec.generate_private_key(ec.SECP256R1())
     ca_name = _name(f"ardoise CA {launch.spec.run}")
     ca = (
-        x509.CertificateBuilder().subject_name(ca_name).issuer_name(ca_name).public_key(ca_key.public_key())
-        .serial_number(x509.random_serial_number()).not_valid_before(now).not_valid_after(until)
+        x509.CertificateBuilder()
+        .subject_name(ca_name)
+        .issuer_name(ca_name)
+        .public_key(ca_key.public_key())
+        .serial_number(x509.random_serial_number())
+        .not_valid_before(now)
+        .not_valid_after(until)
         .add_extension(x509.BasicConstraints(ca=True, path_length=0), critical=True)
-        .add_extension(x509.KeyUsage(digital_signature=True, key_cert_sign=True, crl_sign=True, content_commitment=False, key_encipherment=False, data_encipherment=False, key_agreement=False, encipher_only=False, decipher_only=False), critical=True)
+        .add_extension(
+            x509.KeyUsage(
+                digital_signature=True,
+                key_cert_sign=True,
+                crl_sign=True,
+                content_commitment=False,
+                key_encipherment=False,
+                data_encipherment=False,
+                key_agreement=False,
+                encipher_only=False,
+                decipher_only=False,
+            ),
+            critical=True,
+        )
         .sign(ca_key, hashes.SHA256())
     )
     written = [out / CA, out / "ca.key"]
@@ -107,8 +125,13 @@ def generate(launch: launchfile.Launch, out: Path, users: list[str], days: int =
     for name, h in hosts.items():
         key = ec.generate_private_key(ec.SECP256R1())
         cert = (
-            x509.CertificateBuilder().subject_name(_name(router_user(name))).issuer_name(ca_name).public_key(key.public_key())
-            .serial_number(x509.random_serial_number()).not_valid_before(now).not_valid_after(until)
+            x509.CertificateBuilder()
+            .subject_name(_name(router_user(name)))
+            .issuer_name(ca_name)
+            .public_key(key.public_key())
+            .serial_number(x509.random_serial_number())
+            .not_valid_before(now)
+            .not_valid_after(until)
             .add_extension(_san(h.address), critical=False)
             .add_extension(x509.BasicConstraints(ca=False, path_length=None), critical=True)
             .add_extension(x509.ExtendedKeyUsage([ExtendedKeyUsageOID.SERVER_AUTH, ExtendedKeyUsageOID.CLIENT_AUTH]), critical=False)
@@ -133,7 +156,7 @@ class Secrets:
     passwords: dict[str, str]
 
     @classmethod
-    def load(cls, launch: launchfile.Launch) -> "Secrets":
+    def load(cls, launch: launchfile.Launch) -> Secrets:
         folder = certs_dir(launch)
         sec = launch.spec.security or launchfile.SecurityEntry()
         users = Path(sec.secrets) if sec.secrets else folder / USERS
@@ -181,13 +204,22 @@ def acl(run: str, access: dict[str, Access], routers: list[str]) -> dict:
     the side that accepted it, but by mutual TLS on both."""
     space = [f"{keys.PREFIX}/{run}/**"]
     rules: list[dict] = [
-        {"id": "routers", "permission": "allow", "flows": ["ingress", "egress"], "key_exprs": ["**"],
-         "messages": ["put", "delete", "declare_subscriber", "query", "declare_queryable", "reply", "liveliness_token", "declare_liveliness_subscriber", "liveliness_query"]},
+        {
+            "id": "routers",
+            "permission": "allow",
+            "flows": ["ingress", "egress"],
+            "key_exprs": ["**"],
+            "messages": ["put", "delete", "declare_subscriber", "query", "declare_queryable", "reply", "liveliness_token", "declare_liveliness_subscriber", "liveliness_query"],
+        },
         # what a router sends a process of the run: the run's data, its declarations and replies
-        {"id": "to-processes", "permission": "allow", "flows": ["egress"], "key_exprs": space,
-         "messages": ["put", "delete", "declare_subscriber", "query", "declare_queryable", "reply", "liveliness_token", "declare_liveliness_subscriber", "liveliness_query"]},
-        {"id": "liveliness-watch", "permission": "allow", "flows": ["ingress"], "key_exprs": [keys.liveliness_all(run)],
-         "messages": ["declare_liveliness_subscriber", "liveliness_query"]},
+        {
+            "id": "to-processes",
+            "permission": "allow",
+            "flows": ["egress"],
+            "key_exprs": space,
+            "messages": ["put", "delete", "declare_subscriber", "query", "declare_queryable", "reply", "liveliness_token", "declare_liveliness_subscriber", "liveliness_query"],
+        },
+        {"id": "liveliness-watch", "permission": "allow", "flows": ["ingress"], "key_exprs": [keys.liveliness_all(run)], "messages": ["declare_liveliness_subscriber", "liveliness_query"]},
     ]
     subjects: list[dict] = [{"id": "routers", "cert_common_names": routers}]
     policies: list[dict] = [{"rules": ["routers"], "subjects": ["routers"]}]
@@ -210,10 +242,19 @@ def router_config(host: str, sec: launchfile.SecurityEntry, secrets: Secrets, ru
     conf: dict = {}
     if sec.tls:
         ca, cert, key = secrets.host_files(host)
-        conf["transport"] = {"link": {"tls": {
-            "root_ca_certificate": str(ca), "listen_certificate": str(cert), "listen_private_key": str(key),
-            "connect_certificate": str(cert), "connect_private_key": str(key), "enable_mtls": True, "verify_name_on_connect": True,
-        }}}
+        conf["transport"] = {
+            "link": {
+                "tls": {
+                    "root_ca_certificate": str(ca),
+                    "listen_certificate": str(cert),
+                    "listen_private_key": str(key),
+                    "connect_certificate": str(cert),
+                    "connect_private_key": str(key),
+                    "enable_mtls": True,
+                    "verify_name_on_connect": True,
+                }
+            }
+        }
     if sec.auth:
         conf.setdefault("transport", {})["auth"] = {"usrpwd": {"user": router_user(host), "password": secrets.password(router_user(host)), "dictionary_file": str(secrets.dictionary_file())}}
     if sec.acl:

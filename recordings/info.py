@@ -31,8 +31,7 @@ class Info:
         if self.complete:
             state = "yes"
         elif self.corrupt:
-            state = (f"no: corrupt: {len(self.corrupt)} damaged record(s) skipped" + (", and cut (not closed)" if self.cut else "")
-                     + "; run ardoise repair to keep the intact chunks")
+            state = f"no: corrupt: {len(self.corrupt)} damaged record(s) skipped" + (", and cut (not closed)" if self.cut else "") + "; run ardoise repair to keep the intact chunks"
         elif self.cut:
             state = "no: cut (not closed): run ardoise repair; read up to the cut"
         elif self.recovered:
@@ -49,10 +48,7 @@ class Info:
         ]
         if self.outcome:
             o = self.outcome
-            out.append(
-                f"outcome    reached={o['reached']} ticks={o['ticks']} min_clearance={o['min_clearance_m']:.4f} m "
-                f"max_penetration={o['max_penetration_m']:.4f} m"
-            )
+            out.append(f"outcome    reached={o['reached']} ticks={o['ticks']} min_clearance={o['min_clearance_m']:.4f} m max_penetration={o['max_penetration_m']:.4f} m")
         out.append("channels")
         width = max((len(c) for c in self.channels), default=0)
         for topic, n in sorted(self.channels.items()):
@@ -95,5 +91,7 @@ def _recovered(summary: dict[str, str]) -> str:
     ranges = ", ".join(f"{d['record']} at bytes {d['start']}..{d['end']}" for d in dropped)
     lost = json.loads(summary.get("ticks_lost", "[]"))
     ticks = ", ".join(f"{a}..{'' if b is None else b}" for a, b in lost) or "none"
-    return (f"from a corrupt file ({len(dropped)} damaged record(s) dropped: {ranges}; ticks lost: {ticks}; "
-            f"{summary.get('discarded_bytes', '?')} bytes discarded, {summary.get('discarded_tail_bytes', '0')} of them the cut tail)")
+    return (
+        f"from a corrupt file ({len(dropped)} damaged record(s) dropped: {ranges}; ticks lost: {ticks}; "
+        f"{summary.get('discarded_bytes', '?')} bytes discarded, {summary.get('discarded_tail_bytes', '0')} of them the cut tail)"
+    )

@@ -9,12 +9,12 @@ import sys
 from importlib import metadata
 from pathlib import Path
 
-from ardoise.spec import launch as launchfile
 from ardoise.bus import process
 from ardoise.bus.blackboard import Bus
-from ardoise.bus.session import BusConfig
 from ardoise.bus.mcapfile import McapSink
+from ardoise.bus.session import BusConfig
 from ardoise.recordings.recorder import Recorder
+from ardoise.spec import launch as launchfile
 
 log = logging.getLogger("ardoise.recorder")
 

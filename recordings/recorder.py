@@ -29,8 +29,8 @@ import msgspec
 from ardoise.bus import codec, keys, windows
 from ardoise.bus import messages as m
 from ardoise.bus.blackboard import Bus
-from ardoise.errors import DecodeError
 from ardoise.bus.mcapfile import McapSink
+from ardoise.errors import DecodeError
 
 log = logging.getLogger(__name__)
 

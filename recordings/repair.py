@@ -68,8 +68,9 @@ class RepairReport:
         total = self.kept_bytes + self.discarded_bytes
         if self.dropped:
             damaged = sum(d.damage.size for d in self.dropped)
-            discarded = (f"discarded  {self.discarded_bytes} bytes: {damaged} of {len(self.dropped)} damaged record(s), "
-                         f"{self.discarded_bytes - damaged} of the cut tail (kept {self.kept_bytes} of {total})")
+            discarded = (
+                f"discarded  {self.discarded_bytes} bytes: {damaged} of {len(self.dropped)} damaged record(s), {self.discarded_bytes - damaged} of the cut tail (kept {self.kept_bytes} of {total})"
+            )
         else:
             discarded = f"discarded  {self.discarded_bytes} bytes of the cut tail (kept {self.kept_bytes} of {total})"
         out = [
@@ -106,9 +107,7 @@ def repair(src: str | Path, dst: str | Path | None = None, force: bool = False) 
     if out.resolve() == src.resolve():
         raise RecordingError(f"{src}: the repaired file must go elsewhere (expected an output path other than the input, got {out})")
     if found.complete and not force:
-        raise RecordingError(
-            f"{src}: complete already (expected a file cut mid-write, got one closed with its footer and index): nothing to repair; --force rewrites it anyway"
-        )
+        raise RecordingError(f"{src}: complete already (expected a file cut mid-write, got one closed with its footer and index): nothing to repair; --force rewrites it anyway")
     meta = [r for r in found.records if isinstance(r, Metadata)]
     if not any(r.name == RUN_METADATA for r in meta):
         raise RecordingError(f"{src}: not an ardoise recording (expected {RUN_METADATA} metadata, got {[r.name for r in meta] or 'none'})")
@@ -123,8 +122,7 @@ def repair(src: str | Path, dst: str | Path | None = None, force: bool = False) 
     except BaseException:
         part.unlink(missing_ok=True)
         raise
-    return RepairReport(src, out, sum(done.counts.values()), done.counts, done.ticks, done.last_tick, found.kept, found.discarded,
-                        found.complete, found.error, done.dropped, done.orphaned)
+    return RepairReport(src, out, sum(done.counts.values()), done.counts, done.ticks, done.last_tick, found.kept, found.discarded, found.complete, found.error, done.dropped, done.orphaned)
 
 
 @dataclass(frozen=True)
@@ -150,9 +148,7 @@ def _rewrite(found: Scan, part: Path) -> _Rewritten:
         w.start(profile=header.profile if header else PROFILE, library=header.library if header else "ardoise")
         schema_ids = {0: 0} | {sid: w.register_schema(x.name, x.encoding, x.data) for sid, x in sorted(schemas.items())}
         channels = {  # every channel, in the order of its id, before any message: a repaired file numbers them as the source did
-            cid: w.register_channel(ch.topic, ch.message_encoding, schema_ids[ch.schema_id], dict(ch.metadata))
-            for cid, ch in sorted(sources.items())
-            if ch.schema_id in schema_ids
+            cid: w.register_channel(ch.topic, ch.message_encoding, schema_ids[ch.schema_id], dict(ch.metadata)) for cid, ch in sorted(sources.items()) if ch.schema_id in schema_ids
         }
         for i, r in enumerate(found.records):
             if isinstance(r, Message):

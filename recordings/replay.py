@@ -14,13 +14,13 @@ from pathlib import Path
 import msgspec
 
 from ardoise.bus import codec, keys
-from ardoise.spec import launch as launchfile
-from ardoise.launch import launcher
 from ardoise.bus.blackboard import Bus
-from ardoise.bus.session import BusConfig
 from ardoise.bus.mcapfile import RecordingError, read
-from ardoise.sim.schedule import schedule_of
+from ardoise.bus.session import BusConfig
+from ardoise.launch import launcher
 from ardoise.recordings.verify import Verdict, compare
+from ardoise.sim.schedule import schedule_of
+from ardoise.spec import launch as launchfile
 
 
 def verify(path: Path, out_dir: Path, quiet: bool = True, view: bool = False) -> tuple[Verdict, Path, launcher.LaunchResult]:

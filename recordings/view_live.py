@@ -271,8 +271,10 @@ def run(bus_config, run_id: str, rrd: Path | None, spawn: bool, hz: float = 30.0
     rec.flush()
     rec.disconnect()
     log.info("view of %s: %d samples in %.1f s (rate limit %g Hz)", run_id, samples, took, hz)
-    print(f"view: {buffer.received} messages received, {view.logged} logged, {buffer.dropped} dropped, {buffer.unchanged} unchanged; "
-          f"{samples} samples in {took:.2f} s, {cpu:.2f} s of CPU" + (f"; {rrd}" if rrd else ""))
+    print(
+        f"view: {buffer.received} messages received, {view.logged} logged, {buffer.dropped} dropped, {buffer.unchanged} unchanged; "
+        f"{samples} samples in {took:.2f} s, {cpu:.2f} s of CPU" + (f"; {rrd}" if rrd else "")
+    )
     if viewer is not None and viewer.poll() is None:
         print("view: the viewer stays open (close it to quit)")
     return 0

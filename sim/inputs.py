@@ -18,8 +18,8 @@ import msgspec
 
 from ardoise.bus import codec, keys, windows
 from ardoise.bus import messages as m
-from ardoise.sim.tick import ReplaySchedule, apply_request
 from ardoise.sim.inbox import Slot
+from ardoise.sim.tick import ReplaySchedule, apply_request
 from ardoise.sim.world_model import WorldModel
 
 Publish = Callable[..., None]  # publish(key, msg=None, payload=None): a blackboard value, if it changed

@@ -33,12 +33,12 @@ import msgspec
 from ardoise.bus import codec, keys
 from ardoise.bus import messages as m
 from ardoise.bus.blackboard import Bus, Store
-from ardoise.sim.tick import Barrier, ReplaySchedule, combine, due_agents
 from ardoise.errors import ArdoiseError, DecodeError
 from ardoise.sim.fmu.plant import FmuFailure, Plant
 from ardoise.sim.inbox import Inbox, Slot
 from ardoise.sim.inputs import LiveInputs, RecordedInputs
 from ardoise.sim.journal import Journal
+from ardoise.sim.tick import Barrier, ReplaySchedule, combine, due_agents
 from ardoise.sim.world_model import WorldModel
 
 log = logging.getLogger(__name__)
@@ -104,9 +104,7 @@ class Master:
         plant: Plant | None = None,
     ) -> None:
         self.bus, self.config, self.world = bus, config, world
-        self.inputs: LiveInputs | RecordedInputs = (
-            RecordedInputs(schedule) if schedule is not None else LiveInputs(config.devices, config.max_ticks, config.stop_on_goal, self._reject)
-        )
+        self.inputs: LiveInputs | RecordedInputs = RecordedInputs(schedule) if schedule is not None else LiveInputs(config.devices, config.max_ticks, config.stop_on_goal, self._reject)
         self.plant = plant  # FMUs: sent their step when a tick opens, collected when it closes (sim/fmu/plant.py)
         self._plant_out: list[m.FmuOutputs] = list(plant.initial) if plant is not None else []
         self.clock = clock
@@ -293,8 +291,13 @@ class Master:
 
     def _announce(self, t: int, finished: bool) -> None:
         tick = m.Tick(
-            tick=t, sim_time_ns=t * self.config.dt_ns, due=self._due, versions=self._sorted_versions(),
-            applied=self._applied, late=self._late, stop=finished,
+            tick=t,
+            sim_time_ns=t * self.config.dt_ns,
+            due=self._due,
+            versions=self._sorted_versions(),
+            applied=self._applied,
+            late=self._late,
+            stop=finished,
         )
         self.opened_at = self.clock()
         self.journal.add(keys.TICK, self.store.put(keys.TICK, tick, express=True))
@@ -364,7 +367,7 @@ class Master:
             return call()
         except FmuFailure as exc:
             log.error("%s", exc)
-            self.bus.put(keys.FMU_ERROR(exc.fmu), m.FmuError(tick=t, fmu=exc.fmu, cause=exc.cause))
+            self.bus.put(keys.FMU_ERROR(exc.fmu), m.FmuFault(tick=t, fmu=exc.fmu, cause=exc.cause))
             self.stop(str(exc))
             return None
 
@@ -373,9 +376,7 @@ class Master:
         with self._lock:
             recorder_up = keys.RECORDER in self._alive
             alive = set(self._alive)
-        waiting = [name for name, _tick in self.barrier.waiting] or [
-            "recorder (back-pressure)" if recorder_up else "recorder (lost: its process is not alive)"
-        ]
+        waiting = [name for name, _tick in self.barrier.waiting] or ["recorder (back-pressure)" if recorder_up else "recorder (lost: its process is not alive)"]
         return waiting, [w for w in waiting if w in self.order and w not in alive]
 
 

@@ -13,17 +13,17 @@ import time
 from typing import TYPE_CHECKING
 
 from ardoise.bus import codec, keys, process
-from ardoise.spec import launch as launchfile
 from ardoise.bus import messages as m
 from ardoise.bus.blackboard import Bus
 from ardoise.bus.process import EXIT_ABORTED, STOP_LEVEL
 from ardoise.bus.session import BusConfig
-from ardoise.sim.tick import ReplaySchedule
 from ardoise.errors import ArdoiseError
 from ardoise.sim import drivers
 from ardoise.sim.master import Master, MasterConfig
 from ardoise.sim.scene import load_scene
+from ardoise.sim.tick import ReplaySchedule
 from ardoise.sim.world import World
+from ardoise.spec import launch as launchfile
 
 if TYPE_CHECKING:
     from ardoise.sim.fmu.plant import Plant

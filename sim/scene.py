@@ -42,11 +42,11 @@ import numpy as np
 import trimesh
 
 from ardoise.bus.messages import Articulated, Body, Box, Cylinder, Guide, Mesh, Pose, Scene, Shape, Sphere, Target
-from ardoise.spec.physics import GuideEntry, check_guides
-from ardoise.spec.loader import load, spec_error
 from ardoise.errors import SpecError
 from ardoise.sim.model.rotations import rpy_to_quat
 from ardoise.sim.start import NO_JITTER, StartJitter, jitter_start
+from ardoise.spec.loader import load, spec_error
+from ardoise.spec.physics import GuideEntry, check_guides
 
 Vec3 = tuple[float, float, float]
 Quat = tuple[float, float, float, float]
@@ -132,10 +132,7 @@ def _check_binary_stl(data: bytes) -> None:
         raise SpecError(f"not a valid STL: {len(data)} bytes, shorter than the 84-byte binary header")
     count = int.from_bytes(data[80:84], "little")
     if len(data) != 84 + 50 * count:
-        raise SpecError(
-            f"not a valid STL: the binary header declares {count} triangles "
-            f"({84 + 50 * count} bytes), the file has {len(data)} bytes"
-        )
+        raise SpecError(f"not a valid STL: the binary header declares {count} triangles ({84 + 50 * count} bytes), the file has {len(data)} bytes")
 
 
 def read_mesh(file: Path) -> tuple[np.ndarray, np.ndarray]:
@@ -219,9 +216,8 @@ class _Checker:
             self.positive(path + ("radius",), spec.radius, "radius [m]")
             return Sphere(radius=spec.radius)
         if isinstance(spec, ArticulatedSpec):
-            from ardoise.sim.model.models import MODELS
-
             from ardoise.sim.model.humanoid import PHYSICAL_MODELS
+            from ardoise.sim.model.models import MODELS
 
             if spec.model in PHYSICAL_MODELS:  # the physics mode's manikin (its posture is the launch file's physics.posture)
                 if spec.posture_deg:
@@ -347,8 +343,7 @@ class _Checker:
             field = ("position_m", 2) if spec.position_m[2] else ("rpy_deg",)
             raise self.error(
                 path + field,
-                f"the leader `{leader}` is articulated (a planar base x, y, yaw): only position_m x, y "
-                f"and yaw_deg apply, got position_m {list(spec.position_m)} and rpy_deg {list(spec.rpy_deg)}",
+                f"the leader `{leader}` is articulated (a planar base x, y, yaw): only position_m x, y and yaw_deg apply, got position_m {list(spec.position_m)} and rpy_deg {list(spec.rpy_deg)}",
             )
 
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from ardoise.bus import codec, keys
-from ardoise.sim.tick import ReplaySchedule
 from ardoise.bus.mcapfile import Recording, RecordingError, read
+from ardoise.sim.tick import ReplaySchedule
 
 
 def schedule_of(rec: Recording) -> ReplaySchedule:

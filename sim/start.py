@@ -74,7 +74,5 @@ def jitter_start(scene: Scene, jitter: StartJitter, seed: int) -> Scene:
     if seed == 0 or jitter.is_zero:
         return scene
     u = np.random.default_rng(seed).uniform(-1.0, 1.0, size=7)
-    bodies = [
-        msgspec.structs.replace(b, pose=perturb(b.pose, jitter, u)) if b.name == scene.leader else b for b in scene.bodies
-    ]
+    bodies = [msgspec.structs.replace(b, pose=perturb(b.pose, jitter, u)) if b.name == scene.leader else b for b in scene.bodies]
     return msgspec.structs.replace(scene, bodies=bodies)

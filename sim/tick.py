@@ -16,11 +16,12 @@ import math
 import threading
 from collections.abc import Hashable, Iterable, Sequence
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
-from ardoise.spec import limits
 from ardoise.bus import messages as m
+from ardoise.spec import limits
 
 
 def due_agents(tick: int, order: Sequence[str], control: m.ControlState) -> list[str]:
@@ -86,40 +87,48 @@ def combine(contributions: Iterable[m.Contribution], control: m.ControlState) ->
     return out
 
 
-def apply_request(control: m.ControlState, req: m.ControlRequest, tick: int) -> tuple[m.ControlState, str]:
+class Requested(NamedTuple):
+    """A control request applied: the control after it, and '' or why it was refused
+    (then ``control`` is the one before it)."""
+
+    control: m.ControlState
+    refusal: str
+
+
+def apply_request(control: m.ControlState, req: m.ControlRequest, tick: int) -> Requested:
     """The control state after ``req``; returns the state and '' or the reason it was refused."""
     agents = dict(control.agents)
     if req.agent is not None:
         if req.agent not in agents:
-            return control, f"unknown agent {req.agent!r}; agents: {', '.join(agents)}"
+            return Requested(control, f"unknown agent {req.agent!r}; agents: {', '.join(agents)}")
         a = agents[req.agent]
         rate = a.rate if req.rate is None else req.rate
         problem = limits.RATE.problem(rate)
         if problem:
-            return control, f"rate {problem}"
+            return Requested(control, f"rate {problem}")
         agents[req.agent] = m.AgentControl(rate=rate, paused=a.paused if req.paused is None else req.paused)
     elif req.rate is not None or req.paused is not None:
-        return control, "rate and paused need an agent"
+        return Requested(control, "rate and paused need an agent")
     guides = control.guides
     if req.guide is not None:
         if req.guide not in guides:
-            return control, f"unknown guide {req.guide!r}; guides: {', '.join(guides) or 'none'}"
+            return Requested(control, f"unknown guide {req.guide!r}; guides: {', '.join(guides) or 'none'}")
         if req.guide_on is None:
-            return control, f"guide {req.guide!r}: say guide_on true (on) or false (off)"
+            return Requested(control, f"guide {req.guide!r}: say guide_on true (on) or false (off)")
         guides = {**guides, req.guide: req.guide_on}
     elif req.guide_on is not None:
-        return control, "guide_on needs a guide"
+        return Requested(control, "guide_on needs a guide")
     dp = control.delta_pos if req.delta_pos is None else req.delta_pos
     do = control.delta_or if req.delta_or is None else req.delta_or
     if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in (dp, do)):
-        return control, f"delta_pos and delta_or must be numbers, got {dp!r}, {do!r}"
+        return Requested(control, f"delta_pos and delta_or must be numbers, got {dp!r}, {do!r}")
     if not (math.isfinite(dp) and dp > 0 and math.isfinite(do) and do > 0):
-        return control, f"delta_pos and delta_or must be finite and > 0, got {dp}, {do}"
+        return Requested(control, f"delta_pos and delta_or must be finite and > 0, got {dp}, {do}")
     for name, value, r in (("delta_pos", dp, limits.DELTA_POS), ("delta_or", do, limits.DELTA_OR)):
         problem = r.problem(value)
         if problem:
-            return control, f"{name} {problem}"
-    return m.ControlState(tick=tick, delta_pos=dp, delta_or=do, agents=agents, guides=guides), ""
+            return Requested(control, f"{name} {problem}")
+    return Requested(m.ControlState(tick=tick, delta_pos=dp, delta_or=do, agents=agents, guides=guides), "")
 
 
 class Barrier:

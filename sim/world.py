@@ -14,13 +14,13 @@ import numpy as np
 
 from ardoise.bus import keys
 from ardoise.bus import messages as m
-from ardoise.sim.tick import Displacement, JointDisplacement
-from ardoise.sim.model.articulation import Articulation
 from ardoise.sim.geometry.collision import CollisionWorld
-from ardoise.sim.model.models import of as model_of
 from ardoise.sim.geometry.skin import SkinCollision
-from ardoise.sim.world_model import WorldModel
+from ardoise.sim.model.articulation import Articulation
+from ardoise.sim.model.models import of as model_of
 from ardoise.sim.model.rotations import angle_between_quats, normalise, quat_multiply, rotvec_to_quat
+from ardoise.sim.tick import Displacement, JointDisplacement
+from ardoise.sim.world_model import WorldModel
 
 
 class World(WorldModel):
@@ -114,8 +114,11 @@ class World(WorldModel):
             self._skin.set_poses({n: self.pose(n) for n in self._position})
             r = self._skin.measure(self._articulated[self.leader].q)
             c = m.Collision(
-                tick=tick, in_collision=r.in_collision, penetration_m=float(r.penetration_m),
-                clearance_m=float(r.clearance_m) if math.isfinite(r.clearance_m) else -1.0, contacts=list(r.contacts),
+                tick=tick,
+                in_collision=r.in_collision,
+                penetration_m=float(r.penetration_m),
+                clearance_m=float(r.clearance_m) if math.isfinite(r.clearance_m) else -1.0,
+                contacts=list(r.contacts),
             )
             self._note(c)
         elif self._collision is None or self.leader not in self._position:

@@ -45,10 +45,12 @@ from typing import Literal, NamedTuple
 
 import msgspec
 
-from ardoise.spec import limits, loader as specfile, physics as physics_spec
-from ardoise.spec.physics import PhysicsEntry
 from ardoise.bus.session import BusConfig
 from ardoise.errors import SpecError
+from ardoise.spec import limits
+from ardoise.spec import loader as specfile
+from ardoise.spec import physics as physics_spec
+from ardoise.spec.physics import PhysicsEntry
 
 Restart = Literal["never", "on-failure", "always"]
 Param = int | float | str | bool | list[int | float | str | bool] | dict[str, int | float | str | bool] | None
@@ -198,7 +200,6 @@ def _check(spec: LaunchSpec, source: str, lines: dict) -> None:
             _check_name(e.name, (group, i, "name"), seen, err)
             seen[e.name] = f"{group}[{i}]"
             in_range((group, i, "max_restarts"), e.max_restarts, limits.MAX_RESTARTS)
-    agents = [a.name for a in spec.agents]
     for i, a in enumerate(spec.agents):
         in_range(("agents", i, "rate"), a.rate, limits.RATE)
     for i, d in enumerate(spec.devices):
@@ -271,7 +272,7 @@ def _absolute(path: str, base: Path) -> str:
 
 
 def new_run_id(name: str) -> str:
-    stamp = _dt.datetime.now(_dt.timezone.utc).strftime("%Y%m%d-%H%M%S")
+    stamp = _dt.datetime.now(_dt.UTC).strftime("%Y%m%d-%H%M%S")
     return f"{name}-{stamp}-{secrets.token_hex(2)}"
 
 

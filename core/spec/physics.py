@@ -39,8 +39,8 @@ from typing import Literal
 
 import msgspec
 
-from ardoise.spec import limits
 from ardoise.errors import SpecError
+from ardoise.spec import limits
 
 Vec3 = tuple[float, float, float]
 Gain = float | list[float]

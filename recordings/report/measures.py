@@ -16,10 +16,10 @@ import numpy as np
 
 from ardoise.bus import messages as m
 from ardoise.errors import InvalidParameter
+from ardoise.sim.geometry.sightline import SEGMENT_RADIUS_M, TARGET_MARGIN_M, Sightline
 from ardoise.sim.model.models import MODELS
 from ardoise.sim.model.models import of as model_of
 from ardoise.sim.model.rotations import angle_between_quats
-from ardoise.sim.geometry.sightline import SEGMENT_RADIUS_M, TARGET_MARGIN_M, Sightline
 
 FOV_HALF_ANGLE_DEG = 30.0  # half angle of the field of view around the vision axis y_s [deg]
 
@@ -248,8 +248,7 @@ def _neck(joints: Changes, rows: np.ndarray, ticks: np.ndarray) -> tuple[np.ndar
     }
 
 
-def visibility(scene: m.Scene, joints: Changes, poses: Changes, ticks: np.ndarray, fov_half_angle_deg: float,
-               notes: list[str]) -> Visibility | None:
+def visibility(scene: m.Scene, joints: Changes, poses: Changes, ticks: np.ndarray, fov_half_angle_deg: float, notes: list[str]) -> Visibility | None:
     """Whether the viewer (the articulated leader, else the first articulated body) sees the target, tick by tick."""
     arts = [b for b in scene.bodies if isinstance(b.shape, m.Articulated) and b.shape.model in MODELS]
     if not arts:

@@ -130,8 +130,13 @@ def summary(run: Run) -> dict:
         "obstacles": distance,
         "guides": guides,
         "feasibility_warnings": {p: sum(p in w for w in held) for p in points},
-        "energy": {"supplied_j": last.supplied_j, "stored_j": last.stored_j, "dissipated_j": last.dissipated_j,
-                   "worst_excess_j": last.worst_excess_j, "passive": all(s.energy.passive for s in run.states)},
+        "energy": {
+            "supplied_j": last.supplied_j,
+            "stored_j": last.stored_j,
+            "dissipated_j": last.dissipated_j,
+            "worst_excess_j": last.worst_excess_j,
+            "passive": all(s.energy.passive for s in run.states),
+        },
     }
 
 
@@ -234,8 +239,7 @@ def write(paths: list[str | Path], out_dir: str | Path | None = None) -> Files:
 
 def lines(s: dict) -> list[str]:
     """A summary for people, one line each."""
-    out = [f"  max penetration  {s['max_penetration_m'] * 1e3:.4f} mm (skin into obstacles or itself)",
-           f"  joint limits     {s['limit_violations']} violations"]
+    out = [f"  max penetration  {s['max_penetration_m'] * 1e3:.4f} mm (skin into obstacles or itself)", f"  joint limits     {s['limit_violations']} violations"]
     for name, g in s["guides"].items():
         on = f", on {g['rms_on_deg']:.3f}°" if g["rms_on_deg"] is not None else ""
         off = f", off {g['rms_off_deg']:.3f}°" if g["rms_off_deg"] is not None else ""

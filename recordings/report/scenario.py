@@ -39,10 +39,20 @@ import numpy as np
 
 from ardoise.bus import codec, keys
 from ardoise.bus import messages as m
-from ardoise.errors import InvalidParameter
 from ardoise.bus.mcapfile import Recording, RecordingError, read
+from ardoise.errors import InvalidParameter
 from ardoise.recordings.report.measures import (
-    FOV_HALF_ANGLE_DEG, RULA_NECK_HIGH, Changes, HeadSeries, agents, articulated, collisions, leader, rounded, rula_neck_score, visibility,
+    FOV_HALF_ANGLE_DEG,
+    RULA_NECK_HIGH,
+    Changes,
+    HeadSeries,
+    agents,
+    articulated,
+    collisions,
+    leader,
+    rounded,
+    rula_neck_score,
+    visibility,
 )
 
 __all__ = ["FOV_HALF_ANGLE_DEG", "SCHEMA", "Report", "ReportFiles", "Series", "load", "report", "rula_neck_score", "write"]
@@ -84,10 +94,7 @@ class Report:
         out = [
             f"reached     {d['reached']} in {d['ticks']} ticks ({d['sim_time_s']} s sim{wall})",
             f"path        {d['path_length_m']} m, final distance {d['final_distance_m']} m",
-            (
-                f"collision   min clearance {d['min_clearance_m']} m, max penetration {d['max_penetration_m']} m, "
-                f"{d['ticks_in_collision']} ticks in contact"
-            ),
+            (f"collision   min clearance {d['min_clearance_m']} m, max penetration {d['max_penetration_m']} m, {d['ticks_in_collision']} ticks in contact"),
         ]
         for name, a in (d["articulated"] or {}).items():
             disp = a["dispersion_deg"]
@@ -126,8 +133,7 @@ def load(path: str | Path) -> Recording:
     return read(p)
 
 
-def write(path: str | Path, out_dir: str | Path | None = None, wall_s: float | None = None, wall_source: str | None = None,
-          fov_half_angle_deg: float = FOV_HALF_ANGLE_DEG) -> ReportFiles:
+def write(path: str | Path, out_dir: str | Path | None = None, wall_s: float | None = None, wall_source: str | None = None, fov_half_angle_deg: float = FOV_HALF_ANGLE_DEG) -> ReportFiles:
     """Report on the recording at ``path``: ``<stem>.report.json`` and ``<stem>.report.png``
     in ``out_dir`` (default: beside the recording)."""
     from ardoise.recordings.report.plot import plot
@@ -154,8 +160,7 @@ class _Head(msgspec.Struct):
 _head = msgspec.json.Decoder(_Head)
 
 
-def report(rec: Recording, wall_s: float | None = None, wall_source: str | None = None,
-           fov_half_angle_deg: float = FOV_HALF_ANGLE_DEG) -> Report:
+def report(rec: Recording, wall_s: float | None = None, wall_source: str | None = None, fov_half_angle_deg: float = FOV_HALF_ANGLE_DEG) -> Report:
     """The outcome report of recording ``rec`` (see the module docstring)."""
     if not (math.isfinite(fov_half_angle_deg) and 0.0 < fov_half_angle_deg <= 180.0):
         raise InvalidParameter(f"fov_half_angle_deg must be in (0, 180] degrees, got {fov_half_angle_deg}")
@@ -177,19 +182,16 @@ def report(rec: Recording, wall_s: float | None = None, wall_source: str | None 
     poses, joints = held(keys.POSES), held(keys.JOINTS)
     lead = leader(scene, poses, joints, T)
     if outcome is not None and abs(lead.path_length_m - outcome.path_length_m) > 1e-6:
-        notes.append(f"path length from poses ({lead.path_length_m:.6f} m) differs from run/outcome ({outcome.path_length_m:.6f} m): "
-                     "several motions of the leader in one tick count once in the poses")
+        notes.append(f"path length from poses ({lead.path_length_m:.6f} m) differs from run/outcome ({outcome.path_length_m:.6f} m): several motions of the leader in one tick count once in the poses")
     if outcome is not None and abs(float(lead.distance_m[-1]) - outcome.final_distance_m) > 1e-6:
-        notes.append(f"final distance from the leader's {lead.measured_from} ({float(lead.distance_m[-1]):.6f} m) differs from run/outcome "
-                     f"({outcome.final_distance_m:.6f} m)")
+        notes.append(f"final distance from the leader's {lead.measured_from} ({float(lead.distance_m[-1]):.6f} m) differs from run/outcome ({outcome.final_distance_m:.6f} m)")
     coll = collisions(held(keys.COLLISION), T, notes)
     heads, art_data = articulated(scene, joints, T, notes)
     vis = visibility(scene, joints, poses, T, fov_half_angle_deg, notes)
     agent_data = agents(ticks, contributions)
 
     if wall_s is None:
-        notes.append("wall time: not in the recording (its log and publish times are sim time); "
-                     "`ardoise launch` passes the sim's run-loop wall time")
+        notes.append("wall time: not in the recording (its log and publish times are sim time); `ardoise launch` passes the sim's run-loop wall time")
     o = outcome
     data = {
         "schema": SCHEMA,
@@ -211,10 +213,15 @@ def report(rec: Recording, wall_s: float | None = None, wall_source: str | None 
         "min_clearance_m": rounded(coll.min_clearance_m, 6),
         "max_penetration_m": rounded(coll.max_penetration_m, 6),
         "ticks_in_collision": coll.ticks_in_contact,
-        "outcome": None if o is None else {
-            "reached": o.reached, "ticks": o.ticks, "path_length_m": rounded(o.path_length_m, 6),
+        "outcome": None
+        if o is None
+        else {
+            "reached": o.reached,
+            "ticks": o.ticks,
+            "path_length_m": rounded(o.path_length_m, 6),
             "min_clearance_m": rounded(o.min_clearance_m, 6) if o.min_clearance_m >= 0 else None,
-            "max_penetration_m": rounded(o.max_penetration_m, 6), "final_distance_m": rounded(o.final_distance_m, 6),
+            "max_penetration_m": rounded(o.max_penetration_m, 6),
+            "final_distance_m": rounded(o.final_distance_m, 6),
         },
         "articulated": art_data or None,
         "visibility": vis.data if vis is not None else None,

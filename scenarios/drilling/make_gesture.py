@@ -1,6 +1,6 @@
 """Write gesture.bvh: the noisy drilling gesture (devices/gestures.py, seed 5), byte for byte the same each time.
 
-    python scenarios/drilling/make_gesture.py
+python scenarios/drilling/make_gesture.py
 """
 
 from pathlib import Path

@@ -1,6 +1,6 @@
 """Write gesture.bvh: hands pressed together then pulled into the chest (devices/gestures.py), byte for byte the same each time.
 
-    python scenarios/self_collision/make_gesture.py
+python scenarios/self_collision/make_gesture.py
 """
 
 from pathlib import Path

@@ -26,11 +26,11 @@ from typing import Any
 
 import msgspec
 
-from ardoise.spec import limits
 from ardoise.errors import SpecError
 from ardoise.sim.fmu import inputs as fmu_inputs
-from ardoise.sim.fmu.slave import FmuError, describe, mapping_problems
 from ardoise.sim.fmu.plant import substeps_of
+from ardoise.sim.fmu.slave import FmuError, describe, mapping_problems
+from ardoise.spec import limits
 
 _NAME_OK = set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-")
 

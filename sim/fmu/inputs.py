@@ -24,6 +24,7 @@ import msgspec
 import msgspec.inspect as mi
 
 from ardoise.bus import keys
+from ardoise.errors import InvalidParameter
 
 Segment = str | int
 
@@ -31,7 +32,7 @@ _SEGMENT = re.compile(r"\.([A-Za-z_][\w-]*)|\[(\d+)\]")
 _NUMBER = (mi.FloatType, mi.IntType, mi.BoolType)
 
 
-class SourceError(ValueError):
+class SourceError(InvalidParameter):
     """A source that is not a number inside a blackboard value; the message says why."""
 
 

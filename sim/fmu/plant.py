@@ -93,7 +93,10 @@ class Worker:
         self.name, self.timeout_s = name, timeout_s
         self.popen = subprocess.Popen(
             [sys.executable, "-m", "ardoise.sim.fmu.worker", "--fmu", name, "--run", run_id],
-            stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=None, bufsize=0,
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            stderr=None,
+            bufsize=0,
             preexec_fn=_die_with_parent,  # noqa: PLW1509 - started before the sim opens its bus (no zenoh threads yet)
         )
         self._out = self.popen.stdout.fileno()  # type: ignore[union-attr]

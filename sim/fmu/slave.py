@@ -131,15 +131,19 @@ def describe(path: str | Path) -> Description:
         sources = any(n.startswith("sources/") and n.endswith(".c") for n in names)
         raise FmuError(
             f"{p}: no binary for this platform ({sys.platform}, {want.split('/')[1]}): expected {want} in the archive; "
-            f"it has binaries for: {', '.join(have) or 'none'}"
-            + ("; it ships C sources: compile them for this platform (e.g. fmpy.util.compile_platform_binary)" if sources else "")
+            f"it has binaries for: {', '.join(have) or 'none'}" + ("; it ships C sources: compile them for this platform (e.g. fmpy.util.compile_platform_binary)" if sources else "")
         )
     variables = {}
     for v in md.modelVariables:
         dims = getattr(v, "dimensions", None) or []
         variables[v.name] = Variable(
-            name=v.name, value_reference=int(v.valueReference), type=str(v.type), causality=str(v.causality),
-            variability=str(v.variability), start=None if v.start is None else str(v.start), scalar=not dims,
+            name=v.name,
+            value_reference=int(v.valueReference),
+            type=str(v.type),
+            causality=str(v.causality),
+            variability=str(v.variability),
+            start=None if v.start is None else str(v.start),
+            scalar=not dims,
         )
     token = (md.guid if major == 2 else md.instantiationToken) or ""
     return Description(str(p), version, str(md.modelName), ident, token, variables, md.modelExchange is not None)
@@ -236,8 +240,7 @@ class Slave:
         if d.major == 2:
             from ctypes import byref
 
-            from fmpy import calloc, free
-            from fmpy import fmi2
+            from fmpy import calloc, fmi2, free
 
             self.fmu = self._call("loading the binary", lambda: fmi2.FMU2Slave(**kwargs))
             cb = fmi2.fmi2CallbackFunctions()

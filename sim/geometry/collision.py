@@ -74,10 +74,7 @@ def _mesh_arrays(shape: Mesh) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
     if len(triangles) == 0:
         raise InvalidParameter(f"mesh `{shape.source}` has no triangles, expected a non-empty triangle mesh")
     if triangles.min() < 0 or triangles.max() >= len(vertices):
-        raise InvalidParameter(
-            f"mesh `{shape.source}` has triangle indices outside [0, {len(vertices)}), "
-            f"got [{triangles.min()}, {triangles.max()}]"
-        )
+        raise InvalidParameter(f"mesh `{shape.source}` has triangle indices outside [0, {len(vertices)}), got [{triangles.min()}, {triangles.max()}]")
     return vertices, triangles
 
 
@@ -220,9 +217,7 @@ class CollisionWorld:
         p = np.asarray(leader_position, dtype=float)
         r = np.asarray(leader_rotation, dtype=float)
         if p.shape != (3,) or r.shape != (3, 3):
-            raise InvalidParameter(
-                f"expected leader_position of shape (3,) and leader_rotation of shape (3, 3), got {p.shape} and {r.shape}"
-            )
+            raise InvalidParameter(f"expected leader_position of shape (3,) and leader_rotation of shape (3, 3), got {p.shape} and {r.shape}")
         self._leader.setTransform(fcl.Transform(r, p))
         best = math.inf
         for _, obj, surface, curved in self._others:

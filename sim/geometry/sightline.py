@@ -131,9 +131,7 @@ class Sightline:
                     intervals.append(span)
         return _union_length(intervals) * length
 
-    def _placed(
-        self, poses: Mapping[str, Pose] | None, skins: Mapping[str, Sequence[fcl.CollisionObject]] | None
-    ) -> list[tuple[str, Sequence[fcl.CollisionObject]]]:
+    def _placed(self, poses: Mapping[str, Pose] | None, skins: Mapping[str, Sequence[fcl.CollisionObject]] | None) -> list[tuple[str, Sequence[fcl.CollisionObject]]]:
         poses = poses or {}
         for name, pose in self._movable.items():
             self._objects[name].setTransform(fcl_transform(poses.get(name, pose)))

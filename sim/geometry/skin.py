@@ -11,7 +11,6 @@ needs distances below its margin, and most parts are far from everything.
 
 from __future__ import annotations
 
-
 import math
 from collections.abc import Mapping
 
@@ -63,9 +62,7 @@ class SkinCollision:
             if not near.all():  # the others are farther than anything that matters: their best lower bound
                 yield name, float(bounds[~near].min()), False
 
-    def part_distances(
-        self, q: ArrayLike, horizon_m: float, parts: "list[int] | None" = None, pairs: "dict[int, list[int]] | None" = None, exact: bool = True
-    ) -> np.ndarray:
+    def part_distances(self, q: ArrayLike, horizon_m: float, parts: list[int] | None = None, pairs: dict[int, list[int]] | None = None, exact: bool = True) -> np.ndarray:
         """For each skin part in ``parts`` (default all), its signed distance to the
         nearest obstacle [m]: exact below ``horizon_m``, a lower bound above it.
 

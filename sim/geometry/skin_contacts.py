@@ -27,8 +27,8 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from ardoise.errors import InvalidParameter
-from ardoise.sim.physics.constraints import Box, Contact, HalfSpace, Obstacle, SelfContact
 from ardoise.sim.model.humanoid import Capsule, Humanoid, segment_distance
+from ardoise.sim.physics.constraints import Box, Contact, HalfSpace, Obstacle, SelfContact
 
 FloatArray = NDArray[np.float64]
 

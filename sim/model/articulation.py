@@ -14,10 +14,10 @@ import math
 import numpy as np
 
 from ardoise.bus import messages as m
-from ardoise.sim.tick import Displacement, JointDisplacement
 from ardoise.errors import InvalidParameter
 from ardoise.sim.model.kinematics import KinematicBody
 from ardoise.sim.model.rotations import quat_to_matrix
+from ardoise.sim.tick import Displacement, JointDisplacement
 
 
 class Articulation:

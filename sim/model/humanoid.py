@@ -127,10 +127,7 @@ class Humanoid:
             j = model.joints[model.getJointId(joint)]
             lo, hi = model.lowerPositionLimit[j.idx_q], model.upperPositionLimit[j.idx_q]
             if not lo <= value <= hi:
-                raise InvalidParameter(
-                    f"posture of {joint}: {math.degrees(value):.1f}° is outside its limits "
-                    f"[{math.degrees(lo):.1f}°, {math.degrees(hi):.1f}°]"
-                )
+                raise InvalidParameter(f"posture of {joint}: {math.degrees(value):.1f}° is outside its limits [{math.degrees(lo):.1f}°, {math.degrees(hi):.1f}°]")
             q[j.idx_q] = value
         return q
 
@@ -230,8 +227,14 @@ def _human() -> Humanoid:
         skin.append(Capsule(part.frame, part.frame, part.placement.act(-half), part.placement.act(half), part.geometry.radius))
     chain = [("middle_pelvis", "middle_abdomen"), ("middle_abdomen", "middle_thorax"), ("middle_thorax", "middle_head")]
     for s in ("left", "right"):
-        chain += [(f"{s}_upperarm", "middle_thorax"), (f"{s}_upperarm", f"{s}_lowerarm"), (f"{s}_lowerarm", f"{s}_hand"),
-                  (f"{s}_upperleg", "middle_pelvis"), (f"{s}_upperleg", f"{s}_lowerleg"), (f"{s}_lowerleg", f"{s}_foot")]
+        chain += [
+            (f"{s}_upperarm", "middle_thorax"),
+            (f"{s}_upperarm", f"{s}_lowerarm"),
+            (f"{s}_lowerarm", f"{s}_hand"),
+            (f"{s}_upperleg", "middle_pelvis"),
+            (f"{s}_upperleg", f"{s}_lowerleg"),
+            (f"{s}_lowerleg", f"{s}_foot"),
+        ]
     aliases = {"pelvis": "middle_pelvis", "head": "middle_head", "chest": "middle_thorax"}
     aliases.update({f"{s}_{p}": f"{s}_{p}" for s in ("left", "right") for p in ("hand", "foot")})
     distal = ("left_lowerarm", "left_hand", "right_lowerarm", "right_hand")
@@ -245,12 +248,21 @@ def _sample() -> Humanoid:
     chain = [("chest", "head")]
     for side, limb in (("r", "arm"), ("l", "arm"), ("r", "leg"), ("l", "leg")):
         p = f"{side}{limb}"
-        skin += [Capsule(f"{p}_upper", f"{p}_shoulder3_body", [0.0, 0.0, 0.0], [0.0, 0.0, -1.0], 0.08),
-                 Capsule(f"{p}_lower", f"{p}_elbow_body", [0.0, 0.0, 0.0], [0.0, 0.0, -1.0], 0.07),
-                 Capsule(f"{p}_end", f"{p}_effector_body", [0.0, 0.0, 0.0], [0.0, 0.0, -0.1], 0.06)]
+        skin += [
+            Capsule(f"{p}_upper", f"{p}_shoulder3_body", [0.0, 0.0, 0.0], [0.0, 0.0, -1.0], 0.08),
+            Capsule(f"{p}_lower", f"{p}_elbow_body", [0.0, 0.0, 0.0], [0.0, 0.0, -1.0], 0.07),
+            Capsule(f"{p}_end", f"{p}_effector_body", [0.0, 0.0, 0.0], [0.0, 0.0, -0.1], 0.06),
+        ]
         chain += [(f"{p}_upper", "chest"), (f"{p}_upper", f"{p}_lower"), (f"{p}_lower", f"{p}_end")]
-    aliases = {"pelvis": "root_joint", "head": "head2_body", "chest": "chest2_body", "right_hand": "rarm_effector_body",
-               "left_hand": "larm_effector_body", "right_foot": "rleg_effector_body", "left_foot": "lleg_effector_body"}
+    aliases = {
+        "pelvis": "root_joint",
+        "head": "head2_body",
+        "chest": "chest2_body",
+        "right_hand": "rarm_effector_body",
+        "left_hand": "larm_effector_body",
+        "right_foot": "rleg_effector_body",
+        "left_foot": "lleg_effector_body",
+    }
     mount = pin.SE3(np.eye(3), np.array([0.0, 0.0, 2.16]))  # ankles 2.1 m below the root, 6 cm of foot
     distal = ("rarm_lower", "rarm_end", "larm_lower", "larm_end")
     return Humanoid("sample_humanoid", model, tuple(skin), MappingProxyType(aliases), mount, frozenset(frozenset(p) for p in chain), distal)

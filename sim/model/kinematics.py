@@ -20,7 +20,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from ardoise.errors import ArdoiseError, InvalidParameter
+from ardoise.errors import ArdoiseError, FrameNotFound, InvalidParameter
 
 FloatArray = NDArray[np.float64]
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -28,10 +28,6 @@ _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 class RobotDataNotFound(ArdoiseError):
     """example-robot-data's robot folder is not installed where it was looked for."""
-
-
-class FrameNotFound(InvalidParameter):
-    """A frame name is not in the model; the message lists the valid names."""
 
 
 class FramePose(NamedTuple):
@@ -229,7 +225,7 @@ class KinematicBody:
             out.append((frame, fcl.CollisionObject(geometry, fcl.Transform(m.rotation, m.translation))))
         return out
 
-    def part_objects(self, q: ArrayLike, indices: "list[int] | range") -> list[fcl.CollisionObject]:
+    def part_objects(self, q: ArrayLike, indices: list[int] | range) -> list[fcl.CollisionObject]:
         """The skin parts ``indices`` (in ``part_geometries`` order) placed at ``q``."""
         data = self.fk(q)
         out = []
@@ -260,5 +256,3 @@ class KinematicBody:
         if not math.isfinite(a @ a) and not np.isfinite(a).all():  # the dot product: a fast path
             raise InvalidParameter(f"q must be finite, got {a.tolist()}")
         return a
-
-

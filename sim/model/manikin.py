@@ -62,7 +62,10 @@ class Carried:
 # with the forearm (its axis along the hand's -y, down the arm when it hangs), so that a
 # straight arm carries it forward.
 OXYGEN_BOTTLE = Carried(
-    "bottle", 0.06, 0.45, "right_hand",
+    "bottle",
+    0.06,
+    0.45,
+    "right_hand",
     pin.SE3(np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]]), np.array([0.018, -0.33, 0.0])),
 )
 

@@ -6,7 +6,7 @@ offline), so a body's joint vector means the same thing everywhere.
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 
 from ardoise.errors import InvalidParameter
 from ardoise.sim.model.kinematics import KinematicBody
@@ -14,7 +14,7 @@ from ardoise.sim.model.kinematics import KinematicBody
 MODELS = ("manikin", "manikin_bottle", "mobile_manipulator")
 
 
-@lru_cache(maxsize=None)
+@cache
 def build(name: str, head_limits_deg: tuple[float, float, float, float] | None = None) -> KinematicBody:
     """The model called ``name`` (one instance per process: its FK cache is not thread-safe).
 

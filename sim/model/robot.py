@@ -27,7 +27,6 @@ import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from ardoise.errors import InvalidParameter
-
 from ardoise.sim.model.kinematics import (  # noqa: F401 - re-exported for callers of the robot module
     FloatArray,
     FrameNotFound,

@@ -17,15 +17,15 @@ import numpy as np
 import pinocchio as pin
 
 from ardoise.bus import messages as m
-from ardoise.spec.physics import GuideEntry, PhysicsEntry, substeps
 from ardoise.errors import InvalidParameter, SpecError
-from ardoise.sim.physics.control import ControlPoint, FeasibilityCheck
-from ardoise.sim.physics.guides import OrientationGuide, PrismaticGuide
-from ardoise.sim.model.humanoid import Humanoid, Tool, build_humanoid
-from ardoise.sim.physics.engine import PhysicsEngine
-from ardoise.sim.physics.retarget import Binding
-from ardoise.sim.model.rotations import quat_to_matrix
 from ardoise.sim.geometry.skin_contacts import obstacles_of
+from ardoise.sim.model.humanoid import Humanoid, Tool, build_humanoid
+from ardoise.sim.model.rotations import quat_to_matrix
+from ardoise.sim.physics.control import ControlPoint, FeasibilityCheck
+from ardoise.sim.physics.engine import PhysicsEngine
+from ardoise.sim.physics.guides import OrientationGuide, PrismaticGuide
+from ardoise.sim.physics.retarget import Binding
+from ardoise.spec.physics import GuideEntry, PhysicsEntry, substeps
 
 ErrorAt = Callable[[tuple, str], Exception]
 Guide = PrismaticGuide | OrientationGuide
@@ -104,10 +104,7 @@ def body_of(physics: PhysicsEntry, scene: m.Scene) -> m.Body:
     name = physics.body or scene.leader
     body = next((b for b in scene.bodies if b.name == name), None)
     if body is None or not isinstance(body.shape, m.Articulated) or body.shape.model not in PHYSICAL_MODELS:
-        raise SpecError(
-            f"physics.body: {name!r} must be an articulated body of the scene with a physical model "
-            f"({', '.join(PHYSICAL_MODELS)}); bodies: {', '.join(b.name for b in scene.bodies)}"
-        )
+        raise SpecError(f"physics.body: {name!r} must be an articulated body of the scene with a physical model ({', '.join(PHYSICAL_MODELS)}); bodies: {', '.join(b.name for b in scene.bodies)}")
     return body
 
 
@@ -186,8 +183,17 @@ def setup(physics: PhysicsEntry, scene: m.Scene, tick_hz: float) -> Setup:
     else:
         pairs = tuple((a, b) for a, b in c.self_collision)
     engine = PhysicsEngine(
-        h, damping_of(h, physics), points, physics.dt_s, order=physics.order, scheme=physics.scheme,
-        obstacles=obstacles, self_pairs=pairs, margin_m=c.margin_m, activation_m=c.activation_m, gravity=physics.gravity,
+        h,
+        damping_of(h, physics),
+        points,
+        physics.dt_s,
+        order=physics.order,
+        scheme=physics.scheme,
+        obstacles=obstacles,
+        self_pairs=pairs,
+        margin_m=c.margin_m,
+        activation_m=c.activation_m,
+        gravity=physics.gravity,
     )
     declared = list(scene.guides) + list(physics.guides)  # the scene's, then the launch file's
     names = [g.name for g in declared]
@@ -203,5 +209,6 @@ def setup(physics: PhysicsEntry, scene: m.Scene, tick_hz: float) -> Setup:
     guides = {g.name: guide_of(g, h, start, physics.guides_enabled.get(g.name, g.enabled)) for g in declared}
     f = physics.feasibility
     check = FeasibilityCheck(f.tolerance_m, math.radians(f.tolerance_deg) if f.tolerance_deg is not None and math.isfinite(f.tolerance_deg) else math.inf, f.horizon_s)
-    return Setup(body.name, h, engine, q0, tuple(bindings), guides, check, substeps(physics, tick_hz), 1.0 / tick_hz,
-                 physics.device, physics.retarget, physics.scale, tuple(t.name for t in physics.tools))
+    return Setup(
+        body.name, h, engine, q0, tuple(bindings), guides, check, substeps(physics, tick_hz), 1.0 / tick_hz, physics.device, physics.retarget, physics.scale, tuple(t.name for t in physics.tools)
+    )

@@ -47,8 +47,8 @@ from numpy.typing import ArrayLike, NDArray
 from proxsuite import proxqp
 
 from ardoise.errors import ArdoiseError, InvalidParameter
-from ardoise.sim.physics.control import LWA, frame_id
 from ardoise.sim.geometry.contact_geometry import Box, Contact, ContactPoint, HalfSpace, Obstacle, SelfContact
+from ardoise.sim.physics.control import LWA, frame_id
 from ardoise.sim.physics.lcp import solve_lcp
 
 __all__ = ["Box", "ConstrainedVelocity", "Contact", "ContactPoint", "HalfSpace", "InfeasibleConstraints", "Obstacle", "SelfContact", "UnilateralSolver"]
@@ -146,9 +146,7 @@ class UnilateralSolver:
         """The indices in q of the limited coordinates, in the order of :attr:`limited_joints`."""
         return self._iq
 
-    def find_contacts(
-        self, q: ArrayLike, points: Sequence[ContactPoint], obstacles: Sequence[Obstacle], activation_m: float = 0.05
-    ) -> tuple[Contact, ...]:
+    def find_contacts(self, q: ArrayLike, points: Sequence[ContactPoint], obstacles: Sequence[Obstacle], activation_m: float = 0.05) -> tuple[Contact, ...]:
         """Every (point, obstacle) pair closer than ``activation_m`` [m], as a :class:`Contact`."""
         pin.framesForwardKinematics(self._model, self._data, np.asarray(q, dtype=float))
         out = []
@@ -178,9 +176,7 @@ class UnilateralSolver:
         model, nv, dt = self._model, self._model.nv, self._dt
         qq, vd, H = np.asarray(q, dtype=float), np.asarray(v_des, dtype=float), np.asarray(metric, dtype=float)
         if qq.shape != (model.nq,) or vd.shape != (nv,) or H.shape != (nv, nv):
-            raise InvalidParameter(
-                f"expected q ({model.nq},), v_des ({nv},), metric ({nv}, {nv}) but got {qq.shape}, {vd.shape}, {H.shape}"
-            )
+            raise InvalidParameter(f"expected q ({model.nq},), v_des ({nv},), metric ({nv}, {nv}) but got {qq.shape}, {vd.shape}, {H.shape}")
         nc, npair = len(contacts), len(pairs)
         nk = nc + npair
         C = np.empty((nk + len(self._iv), nv))
@@ -232,9 +228,7 @@ class UnilateralSolver:
         self._raise_if_violated(v, C, lower, contacts, pairs, status)
         at_limit = np.abs(z[nk:]) > 1e-9 * max(1.0, float(np.abs(z).max()))
         limits = tuple(n for n, a in zip(self._limit_names, at_limit, strict=True) if a)
-        return ConstrainedVelocity(
-            v, status, iterations, H @ (v - vd), np.maximum(-z[:nc], 0.0), limits, z, np.maximum(-z[nc:nk], 0.0), len(active)
-        )
+        return ConstrainedVelocity(v, status, iterations, H @ (v - vd), np.maximum(-z[:nc], 0.0), limits, z, np.maximum(-z[nc:nk], 0.0), len(active))
 
     def _solve_lcp(
         self,
@@ -279,9 +273,7 @@ class UnilateralSolver:
         self._raise_if_violated(v, C, lower, contacts, pairs, "LCP_SOLVED")
         at_limit = np.abs(z[nk:]) > 1e-9 * max(1.0, float(np.abs(z).max()))
         limits = tuple(n for n, a in zip(self._limit_names, at_limit, strict=True) if a)
-        return ConstrainedVelocity(
-            v, "LCP_SOLVED", iterations, H @ (v - vd), np.maximum(-z[:nc], 0.0), limits, z, np.maximum(-z[nc:nk], 0.0), len(rows)
-        )
+        return ConstrainedVelocity(v, "LCP_SOLVED", iterations, H @ (v - vd), np.maximum(-z[:nc], 0.0), limits, z, np.maximum(-z[nc:nk], 0.0), len(rows))
 
     def _normal_rows(self, frames: Sequence[str], offsets: FloatArray, normals: FloatArray) -> FloatArray:
         """Rows ``nᵀ J_c`` (k, nv) for points ``offsets`` (k, 3) of ``frames`` along world ``normals`` (k, 3),
@@ -346,7 +338,4 @@ class UnilateralSolver:
         names += [f"{p.frame_a} against {p.frame_b} (distance {p.distance * 1e3:.2f} mm" for p in pairs]
         bad = [f"{n}, short by {-g:.3g} m/s)" for n, g in zip(names, gap, strict=True) if g < -tol]
         if bad:
-            raise InfeasibleConstraints(
-                "no velocity satisfies the joint limits and contacts together "
-                f"(proxsuite {status}); violated: {', '.join(bad)}"
-            )
+            raise InfeasibleConstraints(f"no velocity satisfies the joint limits and contacts together (proxsuite {status}); violated: {', '.join(bad)}")

@@ -33,15 +33,11 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
-from ardoise.errors import ArdoiseError, InvalidParameter
+from ardoise.errors import ArdoiseError, FrameNotFound, InvalidParameter
 from ardoise.sim.physics.dynamics import damping_matrix
 
 FloatArray = NDArray[np.float64]
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-
-
-class FrameNotFound(InvalidParameter):
-    """A frame name is not in the model; the message lists the valid names."""
 
 
 class SingularControl(ArdoiseError):
@@ -186,9 +182,7 @@ class TaskController:
     exceeds ``max_condition``.
     """
 
-    def __init__(
-        self, model: pin.Model, B_a: ArrayLike, points: Sequence[ControlPoint], *, max_condition: float = 1e10
-    ) -> None:
+    def __init__(self, model: pin.Model, B_a: ArrayLike, points: Sequence[ControlPoint], *, max_condition: float = 1e10) -> None:
         self._model = model
         self._B_a = damping_matrix(B_a, model.nv, definite=False)
         self._lambda_min = float(np.linalg.eigvalsh(self._B_a)[0])
@@ -267,9 +261,7 @@ class TaskController:
         v = np.linalg.solve(H, rhs)
         return ControlSolution(v, tuple(errors), H, tuple(terms))
 
-    def velocity(
-        self, q: ArrayLike, targets: Mapping[str, Target], guides: Sequence[Port] = (), tau: ArrayLike | None = None
-    ) -> tuple[FloatArray, tuple[PointError, ...]]:
+    def velocity(self, q: ArrayLike, targets: Mapping[str, Target], guides: Sequence[Port] = (), tau: ArrayLike | None = None) -> tuple[FloatArray, tuple[PointError, ...]]:
         """Equation (6): ``(q̇ [nv], errors per control point)``."""
         s = self.solve(q, targets, guides, tau)
         return s.velocity, s.errors
@@ -281,8 +273,7 @@ class TaskController:
         cond = float(np.linalg.cond(H))
         if not math.isfinite(cond) or cond > self._max_condition:
             raise SingularControl(
-                f"B_a + Σ JᵀB_cJ is singular: condition number {cond:.3g} > {self._max_condition:.3g}; "
-                "make B_a definite, or give the control points full-rank Jacobians and definite B_c"
+                f"B_a + Σ JᵀB_cJ is singular: condition number {cond:.3g} > {self._max_condition:.3g}; make B_a definite, or give the control points full-rank Jacobians and definite B_c"
             )
 
 
@@ -298,10 +289,7 @@ class Feasibility:
 
     def describe(self) -> str:
         state = "cannot follow its target" if self.infeasible else "follows its target"
-        return (
-            f"{self.frame} {state}: {self.position_error_m * 1e3:.1f} mm, "
-            f"{math.degrees(self.orientation_error_rad):.1f}° off for {self.exceeded_for_s:.3f} s"
-        )
+        return f"{self.frame} {state}: {self.position_error_m * 1e3:.1f} mm, {math.degrees(self.orientation_error_rad):.1f}° off for {self.exceeded_for_s:.3f} s"
 
 
 @dataclass(frozen=True)
@@ -336,4 +324,3 @@ class FeasibilityCheck:
     def infeasible(self, status: Sequence[Feasibility]) -> tuple[Feasibility, ...]:
         """The points currently flagged."""
         return tuple(f for f in status if f.infeasible)
-

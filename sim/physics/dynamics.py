@@ -168,9 +168,7 @@ class PassiveDynamics:
         vv = _vector(v, self._model.nv, "v")
         return pin.rnea(self._model, self._data, qq, vv, _vector(a, self._model.nv, "a")).copy() + self._B_a @ vv
 
-    def step(
-        self, q: ArrayLike, torque: ArrayLike | Callable[[FloatArray], FloatArray], dt: float, scheme: Scheme = "euler"
-    ) -> FloatArray:
+    def step(self, q: ArrayLike, torque: ArrayLike | Callable[[FloatArray], FloatArray], dt: float, scheme: Scheme = "euler") -> FloatArray:
         """First order over ``dt`` [s]: ``Γ`` is an (nv,) array held constant, or a function ``Γ(q)``."""
         if callable(torque):
             tau_of_q = torque

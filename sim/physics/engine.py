@@ -33,11 +33,11 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from ardoise.errors import InvalidParameter
+from ardoise.sim.geometry.skin_contacts import SkinContacts
+from ardoise.sim.model.humanoid import Humanoid
 from ardoise.sim.physics.constraints import ConstrainedVelocity, Contact, Obstacle, SelfContact, UnilateralSolver
 from ardoise.sim.physics.control import ControlPoint, ControlSolution, Port, PortTerm, Target, TaskController
 from ardoise.sim.physics.dynamics import SCHEMES, damping_matrix, rkmk4_step
-from ardoise.sim.model.humanoid import Humanoid
-from ardoise.sim.geometry.skin_contacts import SkinContacts
 
 FloatArray = NDArray[np.float64]
 
@@ -119,8 +119,7 @@ class PhysicsEngine:
         self.B_a = damping_matrix(B_a, model.nv)
         self.controller = TaskController(model, self.B_a, points)
         self.solver = UnilateralSolver(model, dt, margin_m=margin_m, method="lcp")
-        self.skin = SkinContacts(dataclasses.replace(humanoid, model=model),
-                                 obstacles, self_pairs, activation_m=activation_m)
+        self.skin = SkinContacts(dataclasses.replace(humanoid, model=model), obstacles, self_pairs, activation_m=activation_m)
         self._data = model.createData()
 
     def initial(self, q: ArrayLike) -> State:
@@ -171,6 +170,4 @@ class PhysicsEngine:
         t3 = clock()
         q1 = pin.integrate(model, q, r.velocity * dt)
         t4 = clock()
-        return StepResult(
-            State(q1, r.velocity), s, r, contacts, pairs, nearest, self_nearest, terms, metric, Timings(t1 - t0, t2 - t1, t3 - t2, t4 - t3)
-        )
+        return StepResult(State(q1, r.velocity), s, r, contacts, pairs, nearest, self_nearest, terms, metric, Timings(t1 - t0, t2 - t1, t3 - t2, t4 - t3))

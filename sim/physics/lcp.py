@@ -26,7 +26,6 @@ from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
-
 from proxsuite import proxqp
 
 from ardoise.errors import ArdoiseError
@@ -57,8 +56,13 @@ def solve_lcp(D: FloatArray, r: FloatArray, eps: float = 1e-10, max_iter: int = 
     scale = max(1.0, float(np.abs(np.diag(D)).max()))
     Dr = D + (1e-10 * scale) * np.eye(m)
     result = proxqp.dense.solve(
-        H=Dr, g=np.asarray(r, float), l_box=np.zeros(m), u_box=np.full(m, 1e20),
-        eps_abs=eps * max(1.0, float(np.abs(r).max())), max_iter=max_iter, verbose=False,
+        H=Dr,
+        g=np.asarray(r, float),
+        l_box=np.zeros(m),
+        u_box=np.full(m, 1e20),
+        eps_abs=eps * max(1.0, float(np.abs(r).max())),
+        max_iter=max_iter,
+        verbose=False,
     )
     if result.info.status != proxqp.QPSolverOutput.PROXQP_SOLVED:
         raise LcpNotSolved(f"contact LCP ({m} rows): proxsuite stopped with {result.info.status} after {result.info.iter} iterations")

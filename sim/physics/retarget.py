@@ -30,8 +30,8 @@ from numpy.typing import NDArray
 
 from ardoise.bus import messages as m
 from ardoise.errors import InvalidParameter
-from ardoise.sim.physics.control import Target
 from ardoise.sim.model.rotations import quat_to_matrix
+from ardoise.sim.physics.control import Target
 
 FloatArray = NDArray[np.float64]
 

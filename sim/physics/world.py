@@ -25,13 +25,13 @@ import pinocchio as pin
 from ardoise.bus import codec, keys
 from ardoise.bus import messages as m
 from ardoise.bus import physics_messages as pm
-from ardoise.spec.physics import PhysicsEntry
-from ardoise.sim.physics.control import Feasibility
-from ardoise.sim.physics.guides import EnergyLedger, PrismaticGuide, cross
-from ardoise.sim.physics.engine import StepResult
 from ardoise.sim.physics.config import Guide, setup
+from ardoise.sim.physics.control import Feasibility
+from ardoise.sim.physics.engine import StepResult
+from ardoise.sim.physics.guides import EnergyLedger, PrismaticGuide, cross
 from ardoise.sim.physics.retarget import Retargeter
 from ardoise.sim.world_model import WorldModel
+from ardoise.spec.physics import PhysicsEntry
 
 log = logging.getLogger(__name__)
 PENETRATION_M = 1e-6  # below this the skin is touching, not in collision (the contact solve's round-off is ~1e-8 m)
@@ -187,8 +187,11 @@ class PhysicsWorld(WorldModel):
         touching = sorted(n for n, d in self._tick_distance.items() if d <= 1e-4)
         clear = min(self._tick_distance.values(), default=-1.0)
         return m.Collision(
-            tick=tick, in_collision=self._tick_penetration > PENETRATION_M, penetration_m=self._tick_penetration,
-            clearance_m=max(clear, 0.0) if math.isfinite(clear) else -1.0, contacts=touching,
+            tick=tick,
+            in_collision=self._tick_penetration > PENETRATION_M,
+            penetration_m=self._tick_penetration,
+            clearance_m=max(clear, 0.0) if math.isfinite(clear) else -1.0,
+            contacts=touching,
         )
 
     def errors(self) -> tuple[float, float]:
@@ -208,9 +211,13 @@ class PhysicsWorld(WorldModel):
 
     def outcome(self, ticks: int) -> m.Outcome:
         return m.Outcome(
-            tick=ticks, reached=self.reached(), ticks=ticks, path_length_m=self.path_length_m,
+            tick=ticks,
+            reached=self.reached(),
+            ticks=ticks,
+            path_length_m=self.path_length_m,
             min_clearance_m=self.min_clearance_m if math.isfinite(self.min_clearance_m) else -1.0,
-            max_penetration_m=self.max_penetration_m, final_distance_m=self.errors()[0],
+            max_penetration_m=self.max_penetration_m,
+            final_distance_m=self.errors()[0],
         )
 
     # -- the physics keys --------------------------------------------------------------------------
@@ -240,18 +247,27 @@ class PhysicsWorld(WorldModel):
         ledger = self._ledger
         report = ledger.report() if ledger.steps else None
         energy = pm.Energy(
-            ledger.supplied_j, ledger.stored_j, ledger.dissipated_j,
+            ledger.supplied_j,
+            ledger.stored_j,
+            ledger.dissipated_j,
             ledger.worst_excess_j if math.isfinite(ledger.worst_excess_j) else 0.0,
             report.passive if report else True,
         )
         return pm.PhysicsState(
-            tick=tick, substeps=self.setup.substeps, points=points, guides=guides, tools=tools,
-            contacts=len(r.contacts) if r else 0, self_contacts=len(r.self_contacts) if r else 0,
+            tick=tick,
+            substeps=self.setup.substeps,
+            points=points,
+            guides=guides,
+            tools=tools,
+            contacts=len(r.contacts) if r else 0,
+            self_contacts=len(r.self_contacts) if r else 0,
             contact_force_n=float(r.constrained.contact_forces.sum()) if r else 0.0,
             obstacle_distance_m=dict(sorted(self._tick_distance.items())),
             self_distance_m=self._tick_self if math.isfinite(self._tick_self) else -1.0,
-            max_penetration_m=self._tick_penetration, active_limits=list(r.constrained.active_limits) if r else [],
-            limit_violations=self._violations, energy=energy,
+            max_penetration_m=self._tick_penetration,
+            active_limits=list(r.constrained.active_limits) if r else [],
+            limit_violations=self._violations,
+            energy=energy,
         )
 
     def feasibility(self, tick: int) -> pm.Feasibility:

@@ -1,6 +1,6 @@
 """The FMU benchmark runs end to end on a short horizon and prints its table (no timing asserted).
 
-    bench/fmu.py --quick ──▶ the test FMU in process, through its worker, and in two short lockstep runs
+bench/fmu.py --quick ──▶ the test FMU in process, through its worker, and in two short lockstep runs
 """
 
 from __future__ import annotations
@@ -19,7 +19,12 @@ def test_quick_fmu_bench_prints_its_table(tmp_path: Path) -> None:
     figures = tmp_path / "fmu.json"
     p = subprocess.run(
         [sys.executable, str(ROOT / "bench" / "fmu.py"), "--quick", "--json", str(figures)],
-        capture_output=True, text=True, timeout=240, cwd=tmp_path, check=False, env={**os.environ, "TMPDIR": str(tmp_path)},
+        capture_output=True,
+        text=True,
+        timeout=240,
+        cwd=tmp_path,
+        check=False,
+        env={**os.environ, "TMPDIR": str(tmp_path)},
     )
     assert p.returncode == 0, p.stdout + p.stderr
     for row in ("in process (fmpy doStep)", "worker process (sim's path)", "worker - in process", "without FMU", "with the FMU"):

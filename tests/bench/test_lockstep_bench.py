@@ -1,6 +1,6 @@
 """The lockstep benchmark runs briefly, dora-rs row included, and prints its table in its fixed format (no timing asserted).
 
-    bench/lockstep.py --agents 6 --ticks 200 ──▶ raw, raw+codec, dora (`dora run`), ardoise off / rec ──▶ rows `N=6 off|rec … ratio_raw=… ratio_dora=…`
+bench/lockstep.py --agents 6 --ticks 200 ──▶ raw, raw+codec, dora (`dora run`), ardoise off / rec ──▶ rows `N=6 off|rec … ratio_raw=… ratio_dora=…`
 """
 
 from __future__ import annotations
@@ -31,7 +31,12 @@ lockstep = _bench()
 def _run(tmp_path: Path, *args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
         [sys.executable, str(ROOT / "bench" / "lockstep.py"), "--out", str(tmp_path / "runs"), *args],
-        capture_output=True, text=True, timeout=240, cwd=tmp_path, check=False, env={**os.environ, "TMPDIR": str(tmp_path)},
+        capture_output=True,
+        text=True,
+        timeout=240,
+        cwd=tmp_path,
+        check=False,
+        env={**os.environ, "TMPDIR": str(tmp_path)},
     )
 
 

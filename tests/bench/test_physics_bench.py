@@ -1,6 +1,6 @@
 """The physics benchmark runs on a short horizon and prints its tables (no timing asserted).
 
-    bench/physics.py --quick ──▶ PhysicsWorld in-process (table, self_collision, drilling, drilling_free) ──▶ tables, JSON
+bench/physics.py --quick ──▶ PhysicsWorld in-process (table, self_collision, drilling, drilling_free) ──▶ tables, JSON
 """
 
 from __future__ import annotations
@@ -16,8 +16,7 @@ ROOT = Path(__file__).resolve().parents[2]
 def test_quick_physics_bench_prints_step_times_and_drill_errors(tmp_path: Path) -> None:
     """`bench/physics.py --quick` exits 0, prints the step-time table beside its 1 ms target and the drill axis RMS off and on."""
     figures = tmp_path / "physics.json"
-    p = subprocess.run([sys.executable, str(ROOT / "bench" / "physics.py"), "--quick", "--json", str(figures)],
-                       capture_output=True, text=True, timeout=300, cwd=tmp_path, check=False)
+    p = subprocess.run([sys.executable, str(ROOT / "bench" / "physics.py"), "--quick", "--json", str(figures)], capture_output=True, text=True, timeout=300, cwd=tmp_path, check=False)
     assert p.returncode == 0, p.stdout + p.stderr
     print(p.stdout)
     assert "total med" in p.stdout and "≤ 1.0 ms median" in p.stdout and "drill axis [°]" in p.stdout

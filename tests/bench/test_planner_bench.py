@@ -1,6 +1,6 @@
 """The planner benchmark runs end to end on a short horizon and prints its tables (no timing asserted).
 
-    bench/planner.py --quick ──launcher──▶ sim + recorder + agents (processes), 3 seeds ──▶ tables, JSON
+bench/planner.py --quick ──launcher──▶ sim + recorder + agents (processes), 3 seeds ──▶ tables, JSON
 """
 
 from __future__ import annotations
@@ -18,7 +18,11 @@ def test_quick_planner_bench_prints_its_tables(tmp_path: Path) -> None:
     figures = tmp_path / "planner.json"
     p = subprocess.run(
         [sys.executable, str(ROOT / "bench" / "planner.py"), "--quick", "--scenarios", "trap", "--json", str(figures), "--out", str(tmp_path / "runs")],
-        capture_output=True, text=True, timeout=240, cwd=tmp_path, check=False,
+        capture_output=True,
+        text=True,
+        timeout=240,
+        cwd=tmp_path,
+        check=False,
     )
     assert p.returncode == 0, p.stdout + p.stderr
     assert "wall med [s]" in p.stdout and "start-up [s]" in p.stdout

@@ -41,15 +41,13 @@ LOOPBACK = "127.0.0.1"
 class FakeMotive:
     """Answer NAT_CONNECT with NAT_SERVERINFO and send frames packed for ``version``."""
 
-    def __init__(self, data_port: int = 0, command_port: int = 0, version: tuple[int, int] = (4, 1),
-                 app_name: str = "Motive", app_version: Version4 = (3, 1, 0, 0)) -> None:
+    def __init__(self, data_port: int = 0, command_port: int = 0, version: tuple[int, int] = (4, 1), app_name: str = "Motive", app_version: Version4 = (3, 1, 0, 0)) -> None:
         self.version = version
         self._command = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self._data = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self._command.bind((LOOPBACK, command_port))
         self._data.bind((LOOPBACK, data_port))
-        self.info = ServerInfo(app_name, app_version, (version[0], version[1], 0, 0),
-                               high_res_clock_hz=10_000_000, data_port=self.data_port)
+        self.info = ServerInfo(app_name, app_version, (version[0], version[1], 0, 0), high_res_clock_hz=10_000_000, data_port=self.data_port)
         self.connected = threading.Event()
         self.client: Address | None = None
         self.requested_versions: list[Version4 | None] = []
@@ -72,8 +70,7 @@ class FakeMotive:
         self._thread.start()
         return self
 
-    def __exit__(self, kind: type[BaseException] | None, value: BaseException | None,
-                 tb: TracebackType | None) -> None:
+    def __exit__(self, kind: type[BaseException] | None, value: BaseException | None, tb: TracebackType | None) -> None:
         self.close()
 
     def close(self) -> None:

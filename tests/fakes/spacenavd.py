@@ -60,8 +60,7 @@ class _Client:
 class FakeSpacenavd:
     """``with FakeSpacenavd(tmp_path / "s", version=1) as daemon: daemon.send_motion(...)``."""
 
-    def __init__(self, path: str | os.PathLike[str], version: int = 0,
-                 device: FakeDevice | None = FakeDevice(), preamble: bytes = b"") -> None:
+    def __init__(self, path: str | os.PathLike[str], version: int = 0, device: FakeDevice | None = FakeDevice(), preamble: bytes = b"") -> None:
         if version not in (0, 1):
             raise ValueError(f"version must be 0 or 1, got {version}")
         self.path, self.version, self.device, self.preamble = Path(path), version, device, preamble
@@ -83,8 +82,7 @@ class FakeSpacenavd:
         self._thread.start()
         return self
 
-    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
-                 tb: TracebackType | None) -> None:
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None) -> None:
         self.stop()
 
     def stop(self) -> None:
@@ -123,8 +121,7 @@ class FakeSpacenavd:
 
     def send_device(self, added: bool = True, device_id: int = 0) -> None:
         d = self.device or FakeDevice()
-        self._broadcast(EVMASK_DEV, struct.pack("<8i", UEV_DEV, 0 if added else 1, device_id,
-                                                d.dev_type, *d.usb_id, 0, 0))
+        self._broadcast(EVMASK_DEV, struct.pack("<8i", UEV_DEV, 0 if added else 1, device_id, d.dev_type, *d.usb_id, 0, 0))
 
     def send_raw(self, data: bytes) -> None:
         """Write ``data`` as is to every client, ignoring event masks."""
@@ -217,7 +214,7 @@ class FakeSpacenavd:
             remaining, first = req[7] & 0xFFFF, not req[7] & CONT
             if first:
                 c.name_buf, c.name_expect = bytearray(), remaining
-            c.name_buf += struct.pack("<6i", *req[1:7])[:min(remaining, CHUNK)]
+            c.name_buf += struct.pack("<6i", *req[1:7])[: min(remaining, CHUNK)]
             if len(c.name_buf) >= c.name_expect:
                 with self._cond:
                     self.client_names.append(c.name_buf.decode())
@@ -244,8 +241,8 @@ class FakeSpacenavd:
         remaining, word6 = len(raw), len(raw)
         while remaining > 0:
             start = len(raw) - remaining
-            piece = raw[start:start + CHUNK]
-            area[:len(piece)] = piece
+            piece = raw[start : start + CHUNK]
+            area[: len(piece)] = piece
             self._write(c, struct.pack("<i", rtype) + bytes(area) + struct.pack("<i", word6))
             remaining -= CHUNK
             word6 = remaining | CONT

@@ -48,8 +48,7 @@ def c_compiler() -> str:
 
 
 def _compile(sources: list[str], out: Path) -> Path:
-    cmd = [c_compiler(), "-shared", "-fPIC", "-O2", "-std=c99", f"-I{fmi_headers()}", f"-I{HERE}",
-           *(str(HERE / s) for s in sources), "-o", str(out), "-lm"]
+    cmd = [c_compiler(), "-shared", "-fPIC", "-O2", "-std=c99", f"-I{fmi_headers()}", f"-I{HERE}", *(str(HERE / s) for s in sources), "-o", str(out), "-lm"]
     p = subprocess.run(cmd, capture_output=True, text=True, check=False)
     if p.returncode != 0:
         raise BuildError(f"{' '.join(cmd)} failed ({p.returncode}):\n{p.stderr}")

@@ -1,7 +1,7 @@
 """Helpers for integration tests: real zenoh sessions, real processes, temporary folders.
 
-    test ──launch──▶ sim (hub, tcp/127.0.0.1:<free>) ◀── agents, devices, recorder
-      └── a foreign zenoh session (the "intruder") connects to the same endpoint
+test ──launch──▶ sim (hub, tcp/127.0.0.1:<free>) ◀── agents, devices, recorder
+  └── a foreign zenoh session (the "intruder") connects to the same endpoint
 """
 
 from __future__ import annotations
@@ -16,10 +16,9 @@ from pathlib import Path
 
 import pytest
 
-from ardoise.spec import launch as launchfile
-from ardoise.launch.load import load as load_launch
-from ardoise.launch import launcher
 from ardoise.bus.session import free_port
+from ardoise.launch import launcher
+from ardoise.launch.load import load as load_launch
 
 ROOT = Path(__file__).resolve().parents[2]
 TRAP = ROOT / "scenarios" / "trap"
@@ -49,9 +48,7 @@ def cli(*args: str, cwd: Path | None = None, timeout: float = 240, env: dict | N
     """Run the real ``ardoise`` command line in a child process."""
     e = dict(os.environ)
     e.update(env or {})
-    return subprocess.run(
-        [sys.executable, "-m", "ardoise.cli", *args], cwd=cwd, capture_output=True, text=True, timeout=timeout, env=e
-    )
+    return subprocess.run([sys.executable, "-m", "ardoise.cli", *args], cwd=cwd, capture_output=True, text=True, timeout=timeout, env=e)
 
 
 def wait_for(predicate, deadline_s: float, what: str) -> None:  # type: ignore[no-untyped-def]
@@ -125,15 +122,14 @@ def start_in_thread(path: Path, out: Path, recording: Path | None = None) -> Run
     """Launch in a background thread of the test, on a known endpoint and run id."""
     endpoint = f"tcp/127.0.0.1:{free_port()}"
     launch = load_launch(path)
-    from ardoise.bus.session import BusConfig
     import msgspec
+
+    from ardoise.bus.session import BusConfig
 
     launch = msgspec.structs.replace(launch, spec=msgspec.structs.replace(launch.spec, bus=BusConfig(listen=[endpoint])))
     result: list = []
     stop = threading.Event()
-    t = threading.Thread(
-        target=lambda: result.append(launcher.run(launch, out, recording=recording, quiet=True, stop_event=stop)), daemon=True
-    )
+    t = threading.Thread(target=lambda: result.append(launcher.run(launch, out, recording=recording, quiet=True, stop_event=stop)), daemon=True)
     t.start()
     return Running(t, result, endpoint, launch.run_id, stop)
 

@@ -56,7 +56,7 @@ class TwoHosts:
         self.a = Host("a", f"{tag}a", f"10.{subnet}.0.1", f"{tag}va")
         self.b = Host("b", f"{tag}b", f"10.{subnet}.0.2", f"{tag}vb")
 
-    def create(self) -> "TwoHosts":
+    def create(self) -> TwoHosts:
         for h in (self.a, self.b):
             _ip("netns", "add", h.netns)
         _ip("link", "add", self.a.link, "type", "veth", "peer", "name", self.b.link)

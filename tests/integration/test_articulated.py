@@ -1,7 +1,7 @@
 """An articulated manikin end to end: trunk moved by attraction, head by a user agent, as processes.
 
-    sim (manikin model, skin vs scene) ──world/poses, world/joints──▶ attraction, look-left
-    attraction ──motion/leader──▶ sim          look-left ──joints/manikin──▶ sim
+sim (manikin model, skin vs scene) ──world/poses, world/joints──▶ attraction, look-left
+attraction ──motion/leader──▶ sim          look-left ──joints/manikin──▶ sim
 """
 
 from __future__ import annotations
@@ -42,8 +42,7 @@ def test_manikin_walks_to_the_target_turning_its_head_and_replays(tmp_path: Path
     """Attraction brings the manikin's trunk to the target; the head turns left up to its 70° limit; the run replays bit-exact."""
     path = write_launch(
         tmp_path / "m",
-        "run: manikin\nmax_ticks: 400\nscene: scene.yaml\ndelta_pos: 0.01\ndelta_or: 0.02\nagents:\n"
-        "  - {name: attraction, kind: attraction}\n  - {name: look, kind: 'user_agents:LookLeft'}\n",
+        "run: manikin\nmax_ticks: 400\nscene: scene.yaml\ndelta_pos: 0.01\ndelta_or: 0.02\nagents:\n  - {name: attraction, kind: attraction}\n  - {name: look, kind: 'user_agents:LookLeft'}\n",
         scene=SCENE,
         files={"user_agents.py": LOOK},
     )

@@ -1,8 +1,8 @@
 """Device bridges as real processes, fed at their protocol boundary.
 
-    fake spacenavd (UNIX socket, real byte format) ──▶ device bridge ──device/spacemouse/sample──▶ sim ──▶ operator
-    recorded HID reports ──▶ HID bridge ──▶ sim
-    fake Motive (UDP loopback, NatNet 4.1) ──▶ NatNet bridge ──device/mocap/frame──▶ sim
+fake spacenavd (UNIX socket, real byte format) ──▶ device bridge ──device/spacemouse/sample──▶ sim ──▶ operator
+recorded HID reports ──▶ HID bridge ──▶ sim
+fake Motive (UDP loopback, NatNet 4.1) ──▶ NatNet bridge ──device/mocap/frame──▶ sim
 """
 
 from __future__ import annotations
@@ -13,8 +13,8 @@ from pathlib import Path
 
 import zenoh
 
-from ardoise.bus.session import BusConfig, zenoh_config
 from ardoise.bus.mcapfile import read
+from ardoise.bus.session import BusConfig, zenoh_config
 
 from ..fakes.spacenavd import FakeSpacenavd
 from .conftest import ROOT, cli, start_in_thread, write_launch
@@ -95,7 +95,20 @@ def test_spacemouse_session_through_spacenavd_is_recorded_and_replays(tmp_path: 
     states = [json.loads(x.payload) for x in r.topic("control/state")]
     assert states[-1]["agents"]["operator"]["paused"] is True
     requests = [json.loads(x.payload) for x in r.topic("control/request")]
-    assert requests == [{"schema": "ControlRequest/1", "sender": "spacemouse", "agent": "operator", "rate": None, "paused": True, "delta_pos": None, "delta_or": None, "guide": None, "guide_on": None, "tick": requests[0]["tick"]}]
+    assert requests == [
+        {
+            "schema": "ControlRequest/1",
+            "sender": "spacemouse",
+            "agent": "operator",
+            "rate": None,
+            "paused": True,
+            "delta_pos": None,
+            "delta_or": None,
+            "guide": None,
+            "guide_on": None,
+            "tick": requests[0]["tick"],
+        }
+    ]
     moves = [json.loads(x.payload) for x in r.topic("agent/operator/contribution") if json.loads(x.payload)["deltas"]]
     assert moves, "the operator never moved the body"
     latencies = [json.loads(x.payload)["latency_ns"] for x in r.topic("diag/latency/spacemouse")]
@@ -116,7 +129,7 @@ def test_missing_spacenavd_is_a_clear_message_and_the_run_goes_on(tmp_path: Path
           - {{name: attraction, kind: attraction}}
           - {{name: operator, kind: operator, params: {{device: spacemouse}}}}
         devices:
-          - {{name: spacemouse, kind: spacenav, socket: {tmp_path / 'absent.sock'}}}
+          - {{name: spacemouse, kind: spacenav, socket: {tmp_path / "absent.sock"}}}
         """,
     )
     p = cli("launch", str(path), "--out", str(tmp_path / "runs"), "--no-record")
@@ -231,8 +244,8 @@ def test_c3d_player_gives_one_frame_per_tick_in_lockstep(tmp_path: Path) -> None
         agents:
           - {{name: attraction, kind: attraction}}
         devices:
-          - {{name: vicon, kind: c3d, file: {MOCAP / 'Vicon.c3d'}}}
-          - {{name: box, kind: c3d, file: {MOCAP / 'Vicon.c3d'}, mapping: {ROOT / 'devices' / 'mappings' / 'vicon_box.yaml'}}}
+          - {{name: vicon, kind: c3d, file: {MOCAP / "Vicon.c3d"}}}
+          - {{name: box, kind: c3d, file: {MOCAP / "Vicon.c3d"}, mapping: {ROOT / "devices" / "mappings" / "vicon_box.yaml"}}}
         """,
     )
     rec = tmp_path / "c3d.mcap"
@@ -269,7 +282,7 @@ def test_bvh_player_maps_joints_to_control_points(tmp_path: Path) -> None:
         agents:
           - {{name: attraction, kind: attraction}}
         devices:
-          - {{name: actor, kind: bvh, file: {MOCAP / '131_01.bvh'}, mapping: {ROOT / 'devices' / 'mappings' / 'cmu_bvh.yaml'}}}
+          - {{name: actor, kind: bvh, file: {MOCAP / "131_01.bvh"}, mapping: {ROOT / "devices" / "mappings" / "cmu_bvh.yaml"}}}
         """,
     )
     rec = tmp_path / "bvh.mcap"

@@ -1,8 +1,8 @@
 """Faults: a killed agent, a restarted agent, foreign and malformed messages, bad agents.
 
-    sim ◀──contribution── agents (one of them dies, or misbehaves)
-     ▲
-     └── intruder: a foreign zenoh session putting garbage on the run's keys
+sim ◀──contribution── agents (one of them dies, or misbehaves)
+ ▲
+ └── intruder: a foreign zenoh session putting garbage on the run's keys
 """
 
 from __future__ import annotations
@@ -15,8 +15,8 @@ import zenoh
 
 from ardoise.bus import codec, keys
 from ardoise.bus import messages as m
-from ardoise.bus.session import BusConfig, zenoh_config
 from ardoise.bus.mcapfile import read
+from ardoise.bus.session import BusConfig, zenoh_config
 
 from .conftest import cli, start_in_thread, write_launch
 
@@ -130,7 +130,7 @@ def test_foreign_malformed_messages_are_rejected_and_the_run_completes(tmp_path:
         with seen:
             assert seen.wait_for(lambda: ticks, 60), "the run never ticked"
         # late join: the latest value of every blackboard key
-        latest = {str(r.ok.key_expr)[len(head):]: r.ok.payload.to_bytes() for r in s.get(head + "**", timeout=5) if r.ok}
+        latest = {str(r.ok.key_expr)[len(head) :]: r.ok.payload.to_bytes() for r in s.get(head + "**", timeout=5) if r.ok}
         assert {"world/scene", "tick", "control/state"} <= set(latest)
         codec.decode(keys.SCENE, latest["world/scene"])
         att = b"intruder"

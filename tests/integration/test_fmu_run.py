@@ -21,8 +21,8 @@ from pathlib import Path
 import zenoh
 
 from ardoise.bus import codec, keys
-from ardoise.bus.session import BusConfig, zenoh_config
 from ardoise.bus.mcapfile import read
+from ardoise.bus.session import BusConfig, zenoh_config
 
 from .conftest import cli, start_in_thread, write_launch
 
@@ -142,7 +142,7 @@ def test_failing_dostep_ends_the_run_with_one_clear_line(tmp_path: Path, test_fm
     r = read(rec)
     assert r.complete
     (err,) = [json.loads(x.payload) for x in r.topic("diag/fmu/joint")]
-    assert err == {"schema": "FmuError/1", "fmu": "joint", "cause": line.removeprefix("fmu joint: "), "tick": 49}
+    assert err == {"schema": "FmuFault/1", "fmu": "joint", "cause": line.removeprefix("fmu joint: "), "tick": 49}
     ticks = [json.loads(x.payload) for x in r.topic("tick")]
     assert ticks[-1]["tick"] == 50 and ticks[-1]["stop"]
     assert max(by_tick(r, "plant/joint")) == 49

@@ -20,12 +20,12 @@ import msgspec
 import pytest
 
 from ardoise.bus import keys
-from ardoise.spec import launch as launchfile
-from ardoise.launch.load import load as load_launch
-from ardoise.launch import launcher
-from ardoise.bus.session import BusConfig, free_port
 from ardoise.bus.mcapfile import read
+from ardoise.bus.session import BusConfig, free_port
+from ardoise.launch import launcher
+from ardoise.launch.load import load as load_launch
 from ardoise.recordings.verify import compare
+from ardoise.spec import launch as launchfile
 
 from ..fakes.intruder import Intruder
 from .conftest import cli, scenario_variant

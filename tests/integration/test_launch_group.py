@@ -1,6 +1,6 @@
 """The launcher as a process group: stop on SIGTERM with no orphan, and the recording survives.
 
-    launcher ──SIGTERM──▶ (SIGINT to sim) ─stop tick─▶ agents, device, recorder exit ─▶ none left
+launcher ──SIGTERM──▶ (SIGINT to sim) ─stop tick─▶ agents, device, recorder exit ─▶ none left
 """
 
 from __future__ import annotations
@@ -16,7 +16,6 @@ from pathlib import Path
 from ardoise.bus.mcapfile import read
 
 
-
 def _gone(pid: int) -> bool:
     try:
         os.kill(pid, 0)
@@ -30,9 +29,10 @@ def test_sigterm_stops_the_whole_group_with_no_orphan(tmp_path: Path) -> None:
     """SIGTERM to `ardoise launch` stops every child; the recording is complete and readable."""
     rec = tmp_path / "long.mcap"
     p = subprocess.Popen(
-        [sys.executable, "-m", "ardoise.cli", "run", "trap", "--mode", "realtime", "--max-ticks", "100000",
-         "--out", str(tmp_path / "runs"), "--record", str(rec)],
-        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+        [sys.executable, "-m", "ardoise.cli", "run", "trap", "--mode", "realtime", "--max-ticks", "100000", "--out", str(tmp_path / "runs"), "--record", str(rec)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
     )
     pids: list[int] = []
     deadline = time.monotonic() + 60
@@ -68,6 +68,7 @@ def test_play_republishes_a_recording(tmp_path: Path) -> None:
     got: list[str] = []
     done = threading.Event()
     with zenoh.open(zenoh_config(BusConfig(listen=[endpoint]))) as s:
+
         def on(sample: zenoh.Sample) -> None:
             got.append(str(sample.key_expr))
             if len(got) == len(recorded.records):

@@ -23,8 +23,8 @@ import zenoh
 
 from ardoise.bus import codec, keys
 from ardoise.bus import messages as m
-from ardoise.bus.session import BusConfig, zenoh_config
 from ardoise.bus.mcapfile import read
+from ardoise.bus.session import BusConfig, zenoh_config
 
 from .conftest import start_in_thread, write_launch
 

@@ -9,14 +9,11 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-
 from ardoise.bus import codec, keys
 from ardoise.bus.mcapfile import read
 from ardoise.sim.model.models import build
 
 from .conftest import cli, run_scenario, scenario_variant
-
-
 
 
 def test_the_manikin_mounts_the_bottle_and_the_run_replays(tmp_path: Path) -> None:

@@ -1,9 +1,9 @@
 """The panel in a real terminal (tmux) against a real realtime run of the trap scenario.
 
-    test ──start_in_thread──▶ trap run: sim (master) + agents + device + recorder, tcp/127.0.0.1:<free>
-      │                          ▲  control/request            │ control/state, tick, diag/rejected/sim
-      └── tmux 120×30 ──▶ ardoise panel ────────────────────────┘
-               ▲ keys (Down, p, Up, +, ], {, -, q)       screen ◀── capture-pane
+test ──start_in_thread──▶ trap run: sim (master) + agents + device + recorder, tcp/127.0.0.1:<free>
+  │                          ▲  control/request            │ control/state, tick, diag/rejected/sim
+  └── tmux 120×30 ──▶ ardoise panel ────────────────────────┘
+           ▲ keys (Down, p, Up, +, ], {, -, q)       screen ◀── capture-pane
 """
 
 from __future__ import annotations
@@ -23,8 +23,8 @@ from pathlib import Path
 
 import pytest
 
-from ardoise.bus.session import free_port
 from ardoise.bus.mcapfile import read
+from ardoise.bus.session import free_port
 
 from .conftest import ROOT, TRAP, cli, start_in_thread
 

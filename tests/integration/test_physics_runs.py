@@ -27,8 +27,7 @@ SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
 
 def run(tmp_path: Path, scenario: str, ticks: int) -> Path:
     rec = tmp_path / f"{scenario}.mcap"
-    p = cli("run", str(SCENARIOS / scenario / "launch.yaml"), "--out", str(tmp_path / "runs"), "--record", str(rec),
-            "--max-ticks", str(ticks), "--quiet")
+    p = cli("run", str(SCENARIOS / scenario / "launch.yaml"), "--out", str(tmp_path / "runs"), "--record", str(rec), "--max-ticks", str(ticks), "--quiet")
     assert p.returncode == 0, p.stdout + p.stderr
     assert "physics report" in p.stdout, p.stdout
     return rec
@@ -48,9 +47,11 @@ def test_leaning_on_the_table_from_a_real_capture_never_penetrates_and_replays_b
     lowest = min(p.pose.position[2] for p in hand)
     warnings = [codec.decode(keys.FEASIBILITY, r.payload) for r in read(rec).topic(keys.FEASIBILITY.name)]
     first = next(w for w in warnings if w.warnings)
-    print(f"\ntable (Vicon.c3d): max penetration {pen * 1e3:.5f} mm, lowest hand (wrist) {lowest:.4f} m over a 0.900 m top, "
-          f"{sum(s.limit_violations for s in states)} limit violations; first warning tick {first.tick}: "
-          f"{first.warnings[0].point} {first.warnings[0].position_error_m:.3f} m off since tick {first.warnings[0].since_tick}")
+    print(
+        f"\ntable (Vicon.c3d): max penetration {pen * 1e3:.5f} mm, lowest hand (wrist) {lowest:.4f} m over a 0.900 m top, "
+        f"{sum(s.limit_violations for s in states)} limit violations; first warning tick {first.tick}: "
+        f"{first.warnings[0].point} {first.warnings[0].position_error_m:.3f} m off since tick {first.warnings[0].since_tick}"
+    )
     assert pen <= 1e-3 and sum(s.limit_violations for s in states) == 0
     assert lowest < 0.96 and first.warnings[0].point == "right_hand"
     summary = json.loads(rec.with_suffix(".physics.json").read_text())
@@ -70,8 +71,7 @@ def test_the_drill_guide_switched_on_by_a_device_button_is_recorded_and_cuts_the
     ticks = np.array([s.tick for s in states])
     before = math.degrees(math.sqrt(np.mean(err[(ticks >= 50) & (ticks < switched)] ** 2)))
     after = math.degrees(math.sqrt(np.mean(err[ticks >= switched + 20] ** 2)))
-    print(f"\ndrilling_switch: guides on at tick {switched}; drill axis RMS {before:.3f}° off, {after:.3f}° on; "
-          f"passive {all(s.energy.passive for s in states)}")
+    print(f"\ndrilling_switch: guides on at tick {switched}; drill axis RMS {before:.3f}° off, {after:.3f}° on; passive {all(s.energy.passive for s in states)}")
     assert 300 <= switched <= 330 and controls[0].guides == {"drill_axis": False, "lamp_spot": False}
     assert after <= 0.5 and after < 0.2 * before and all(s.energy.passive for s in states)
 
@@ -82,6 +82,5 @@ def test_hands_pressed_together_and_into_the_chest_never_enter_the_skin(tmp_path
     states = physics(rec)
     d = min(s.self_distance_m for s in states if s.self_distance_m != -1.0)  # -1: no pair checked that tick
     most = max(s.self_contacts for s in states)
-    print(f"\nself_collision: smallest self distance {d * 1e3:+.5f} mm, up to {most} self-contacts at once, "
-          f"max penetration {max(s.max_penetration_m for s in states) * 1e3:.5f} mm")
+    print(f"\nself_collision: smallest self distance {d * 1e3:+.5f} mm, up to {most} self-contacts at once, max penetration {max(s.max_penetration_m for s in states) * 1e3:.5f} mm")
     assert d >= -1e-3 and max(s.max_penetration_m for s in states) <= 1e-3 and most >= 2

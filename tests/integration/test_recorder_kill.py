@@ -27,9 +27,9 @@ from pathlib import Path
 import zenoh
 
 from ardoise.bus import codec, keys
+from ardoise.bus.mcapfile import read, scan
 from ardoise.bus.session import BusConfig, free_port, zenoh_config
 from ardoise.recordings.info import info
-from ardoise.bus.mcapfile import read, scan
 
 from .conftest import cli, write_launch
 

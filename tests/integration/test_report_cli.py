@@ -1,8 +1,8 @@
 """The outcome report of real runs, through the real command line.
 
-    ardoise run trap ──▶ trap.mcap ──(at the end of the run)──▶ trap.report.json, trap.report.png
-    ardoise report trap.mcap --out again/ ──▶ again/trap.report.json, again/trap.report.png
-    ardoise launch manikin/launch.yaml ──▶ m.mcap ──▶ m.report.json (head, RULA neck score, visibility)
+ardoise run trap ──▶ trap.mcap ──(at the end of the run)──▶ trap.report.json, trap.report.png
+ardoise report trap.mcap --out again/ ──▶ again/trap.report.json, again/trap.report.png
+ardoise launch manikin/launch.yaml ──▶ m.mcap ──▶ m.report.json (head, RULA neck score, visibility)
 """
 
 from __future__ import annotations
@@ -80,8 +80,7 @@ def test_a_manikin_run_reports_its_head_and_what_it_saw(tmp_path: Path) -> None:
     """A manikin run: a RULA neck score per tick (ticks + 1 of them), head dispersion from neutral, visibility."""
     path = write_launch(
         tmp_path / "m",
-        "run: manikin\nmax_ticks: 60\nscene: scene.yaml\ndelta_pos: 0.01\ndelta_or: 0.02\nagents:\n"
-        "  - {name: attraction, kind: attraction}\n  - {name: nod, kind: 'user_agents:Nod'}\n",
+        "run: manikin\nmax_ticks: 60\nscene: scene.yaml\ndelta_pos: 0.01\ndelta_or: 0.02\nagents:\n  - {name: attraction, kind: attraction}\n  - {name: nod, kind: 'user_agents:Nod'}\n",
         scene=MANIKIN,
         files={"user_agents.py": NOD},
     )

@@ -21,9 +21,6 @@ from ardoise.bus.mcapfile import read
 from .conftest import SCENARIOS, cli, run_scenario, scenario_variant
 
 
-
-
-
 def test_the_robot_puts_its_camera_on_the_wall_point(tmp_path: Path) -> None:
     """(b): the camera frame reaches the point between the shelf and the pipe within 5 mm,
     well within the horizon, with no penetration at any tick."""

@@ -1,6 +1,6 @@
 """A secured run on one machine: strangers are refused, and the ACL holds each process to its declared keys.
 
-    test sessions ──▶ router (launcher, tcp + tls on loopback) ◀── sim, recorder, agents (clients, user/password)
+test sessions ──▶ router (launcher, tcp + tls on loopback) ◀── sim, recorder, agents (clients, user/password)
 """
 
 from __future__ import annotations
@@ -25,13 +25,13 @@ mode: realtime
 tick_hz: 20
 max_ticks: 100000
 stop_on_goal: false
-scene: {TRAP / 'scene.yaml'}
+scene: {TRAP / "scene.yaml"}
 security: {{tls: true, auth: true, acl: true}}
 agents:
   - {{name: repulsion, kind: repulsion, rate: 1}}
   - {{name: attraction, kind: attraction, rate: 2}}
 devices:
-  - {{name: spacemouse, kind: track, file: {TRAP / 'operator.csv'}}}
+  - {{name: spacemouse, kind: track, file: {TRAP / "operator.csv"}}}
 """
 
 
@@ -91,7 +91,7 @@ def test_a_process_may_write_and_read_only_its_declared_keys(secured) -> None:  
 
         def on_sample(s: zenoh.Sample) -> None:
             with lock:
-                seen.append(str(s.key_expr)[len(head):] + ("<-probe" if s.attachment is not None and s.attachment.to_bytes() == b"probe" else ""))
+                seen.append(str(s.key_expr)[len(head) :] + ("<-probe" if s.attachment is not None and s.attachment.to_bytes() == b"probe" else ""))
 
         observer.declare_subscriber(f"{head}**", on_sample)
         device.declare_subscriber(f"{head}world/poses", lambda s: poses_seen_by_device.append("poses"))

@@ -1,7 +1,7 @@
 """Seeded start poses end to end: `--seed` draws the leader's start, the recording keeps it, replay matches.
 
-    scene.yaml (start_jitter) ──seed 7──▶ sim ──world/scene (drawn start)──▶ agents, recorder ──▶ run.mcap
-    run.mcap ──replay --verify──▶ sim (recorded scene) + agents ──▶ identical bytes
+scene.yaml (start_jitter) ──seed 7──▶ sim ──world/scene (drawn start)──▶ agents, recorder ──▶ run.mcap
+run.mcap ──replay --verify──▶ sim (recorded scene) + agents ──▶ identical bytes
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """The trap scenario end to end, through the real command line.
 
-    device (operator.csv) ──device/spacemouse/sample──▶ sim ──tick, world/*──▶ repulsion, attraction, operator
-    recorder ◀── everything (ticks and contributions via the sim's tick/journal)
+device (operator.csv) ──device/spacemouse/sample──▶ sim ──tick, world/*──▶ repulsion, attraction, operator
+recorder ◀── everything (ticks and contributions via the sim's tick/journal)
 """
 
 from __future__ import annotations

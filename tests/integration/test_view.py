@@ -1,8 +1,8 @@
 """The Rerun view of real runs, through the real command line.
 
-    ardoise run visibility|trap --record r.mcap ──▶ ardoise view r.mcap --rrd r.rrd ──▶ read back
-    ardoise run visibility --view ──▶ <out>/<run-id>/view.rrd (the live, rate-limited view, one more child)
-    ardoise run trap --view: the live view samples the sim's store at 30 Hz, whatever the tick rate
+ardoise run visibility|trap --record r.mcap ──▶ ardoise view r.mcap --rrd r.rrd ──▶ read back
+ardoise run visibility --view ──▶ <out>/<run-id>/view.rrd (the live, rate-limited view, one more child)
+ardoise run trap --view: the live view samples the sim's store at 30 Hz, whatever the tick rate
 """
 
 from __future__ import annotations
@@ -41,7 +41,15 @@ def test_visibility_run_viewed_from_its_recording(tmp_path) -> None:
     e, recording = _run_and_view(tmp_path, "visibility")
     for body in ("skin_front", "skin_back", "bay_ceiling", "valve", "pipe"):
         assert f"/world/bodies/{body}" in e, body
-    for path in ("/world/target", "/world/trajectory/0", "/world/bodies/manikin/skin/capsules", "/world/bodies/manikin/sight", "/world/bodies/manikin/sight/cone", "/collision/clearance_m", "/collision/penetration_m"):
+    for path in (
+        "/world/target",
+        "/world/trajectory/0",
+        "/world/bodies/manikin/skin/capsules",
+        "/world/bodies/manikin/sight",
+        "/world/bodies/manikin/sight/cone",
+        "/collision/clearance_m",
+        "/collision/penetration_m",
+    ):
         assert path in e, path
     agents = json.loads(recording.run["launch_json"])["spec"]["agents"]
     for a in agents:

@@ -24,10 +24,10 @@ import pytest
 pytest.importorskip("rerun")
 Image = pytest.importorskip("PIL.Image")  # a dependency of rerun-sdk
 
-from ardoise.recordings.view import MOVING_COLOUR, SKIN_COLOUR, STATIC_COLOUR
-from ardoise.recordings.view_live import viewer_executable
+from ardoise.recordings.view import MOVING_COLOUR, SKIN_COLOUR, STATIC_COLOUR  # noqa: E402 - after the importorskip guards
+from ardoise.recordings.view_live import viewer_executable  # noqa: E402 - after the importorskip guards
 
-from .conftest import cli
+from .conftest import cli  # noqa: E402 - after the importorskip guards
 
 TICKS = 40
 XVFB_START_S = 30.0
@@ -60,7 +60,9 @@ def display(tmp_path_factory):  # type: ignore[no-untyped-def]
     with open(log, "wb") as err:
         proc = subprocess.Popen(
             [xvfb, "-displayfd", str(write_end), "-screen", "0", "1280x960x24", "-nolisten", "tcp"],
-            pass_fds=(write_end,), stdout=subprocess.DEVNULL, stderr=err,
+            pass_fds=(write_end,),
+            stdout=subprocess.DEVNULL,
+            stderr=err,
         )
     os.close(write_end)
     try:
@@ -105,8 +107,7 @@ def screenshot(rrd: Path, display: str, png: Path) -> np.ndarray:
     runtime.mkdir(mode=0o700, exist_ok=True)
     env = {**os.environ, "DISPLAY": display, "XDG_RUNTIME_DIR": str(runtime), "WGPU_BACKEND": "vulkan"}
     env.pop("WAYLAND_DISPLAY", None)
-    argv = [exe, str(rrd), "--screenshot-to", str(png), "--window-size", "1024x768", "--hide-welcome-screen",
-            "--bind", "127.0.0.1", "--port", str(_free_port())]
+    argv = [exe, str(rrd), "--screenshot-to", str(png), "--window-size", "1024x768", "--hide-welcome-screen", "--bind", "127.0.0.1", "--port", str(_free_port())]
     for _attempt in range(3):  # the X connection is the test's own infrastructure: retried, then a failure
         p = subprocess.run(argv, env=env, capture_output=True, text=True, timeout=VIEWER_S)
         if png.exists() or "connection to X server" not in p.stdout + p.stderr:

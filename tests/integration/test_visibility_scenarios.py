@@ -16,8 +16,6 @@ from ardoise.bus.mcapfile import read
 from .conftest import SCENARIOS, cli, run_scenario, scenario_variant
 
 
-
-
 def test_the_manikin_finds_a_place_to_see_the_valve(tmp_path: Path) -> None:
     """The valve is seen (nothing on the eye-valve segment, vision axis on it), with no penetration,
     and the visibility agent's cone width is on the blackboard, widening and narrowing within its limits."""

@@ -31,9 +31,7 @@ def golden_path(processor: str | None = None) -> Path:
 def main() -> int:
     FOLDER.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as tmp:
-        return subprocess.call(
-            [sys.executable, "-m", "ardoise.cli", "run", "trap", "--max-ticks", "80", "--out", tmp, "--record", str(golden_path()), "--quiet", "--no-report"]
-        )
+        return subprocess.call([sys.executable, "-m", "ardoise.cli", "run", "trap", "--max-ticks", "80", "--out", tmp, "--record", str(golden_path()), "--quiet", "--no-report"])
 
 
 if __name__ == "__main__":

@@ -58,12 +58,14 @@ def test_another_processors_golden_replays_to_the_same_run(golden: Path, tmp_pat
     assert replayed, p.stdout + p.stderr
     if p.returncode != 0:
         assert "processor: recorded with" in p.stdout, p.stdout
+
     def channels(path: Path) -> dict[str, list[tuple[int, object]]]:
         out: dict[str, list[tuple[int, object]]] = {}
         for r in read(path).records:
             if keys.lookup(r.topic).deterministic:
                 out.setdefault(r.topic, []).append((r.log_time_ns, msgspec.json.decode(r.payload)))
         return out
+
     a, b = channels(golden), channels(replayed[-1])
     assert a.keys() == b.keys()
     for topic in a:

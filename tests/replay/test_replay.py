@@ -1,7 +1,7 @@
 """Replay: realtime runs and live control replay exactly; nondeterminism is caught and named.
 
-    run (realtime, control changes from a foreign client) ──▶ recording ──replay --verify──▶ identical
-    run with a nondeterministic agent ──▶ recording ──replay --verify──▶ mismatch naming tick, key, writer
+run (realtime, control changes from a foreign client) ──▶ recording ──replay --verify──▶ identical
+run with a nondeterministic agent ──▶ recording ──replay --verify──▶ mismatch naming tick, key, writer
 """
 
 from __future__ import annotations
@@ -14,8 +14,8 @@ import zenoh
 
 from ardoise.bus import codec
 from ardoise.bus import messages as m
-from ardoise.bus.session import BusConfig, zenoh_config
 from ardoise.bus.mcapfile import read
+from ardoise.bus.session import BusConfig, zenoh_config
 
 from ..integration.conftest import TRAP, cli, start_in_thread, write_launch
 

@@ -19,12 +19,12 @@ import msgspec
 import numpy as np
 
 from ardoise.bus import codec, keys
-from ardoise.spec import launch as launchfile
-from ardoise.launch.load import load as load_launch
 from ardoise.bus import messages as m
-from ardoise.spec.physics import PhysicsEntry
+from ardoise.launch.load import load as load_launch
 from ardoise.sim.physics.world import PhysicsWorld
 from ardoise.sim.scene import load_scene
+from ardoise.spec import launch as launchfile
+from ardoise.spec.physics import PhysicsEntry
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIOS = ROOT / "scenarios"
@@ -46,8 +46,7 @@ FLOOR = box("floor", (4.0, 4.0, 0.1), (0.0, 0.0, -0.05))
 
 def scene(*bodies: m.Body) -> m.Scene:
     manikin = m.Body(name="manikin", shape=m.Articulated(model="humanoid"), pose=m.Pose((0.0, 0.0, 0.0)), static=False)
-    return m.Scene(tick=0, name="test", leader="manikin", bodies=[FLOOR, *bodies, manikin],
-                   target=m.Target(pose=m.Pose((0.5, -0.2, 1.0)), tolerance_rad=None))
+    return m.Scene(tick=0, name="test", leader="manikin", bodies=[FLOOR, *bodies, manikin], target=m.Target(pose=m.Pose((0.5, -0.2, 1.0)), tolerance_rad=None))
 
 
 def physics(points: list[dict], **extra: object) -> PhysicsEntry:
@@ -65,13 +64,13 @@ def control(guides: Mapping[str, bool] | None = None) -> m.ControlState:
 
 def frame_payload(tick: int, points: Mapping[str, Sequence[float]]) -> bytes:
     """A latched mocap frame: control points by name at positions [m] (no orientation)."""
-    frame = m.MocapFrame(tick=tick, device=DEVICE, seq=tick + 1, device_time_ns=tick * 10_000_000, received_ns=0, frame=tick,
-                         points={n: m.MocapPoint(position=tuple(float(v) for v in p)) for n, p in points.items()})
+    frame = m.MocapFrame(
+        tick=tick, device=DEVICE, seq=tick + 1, device_time_ns=tick * 10_000_000, received_ns=0, frame=tick, points={n: m.MocapPoint(position=tuple(float(v) for v in p)) for n, p in points.items()}
+    )
     return codec.encode(m.MocapInput(tick=tick, frame=frame))
 
 
-def drive(w: PhysicsWorld, ticks: int, points: Callable[[int], Mapping[str, Sequence[float]]],
-          guides: Callable[[int], Mapping[str, bool]] | None = None) -> list[tuple]:
+def drive(w: PhysicsWorld, ticks: int, points: Callable[[int], Mapping[str, Sequence[float]]], guides: Callable[[int], Mapping[str, bool]] | None = None) -> list[tuple]:
     """Run ``ticks`` ticks with the frame ``points(t)`` latched at each; returns (PhysicsState, Feasibility) per tick."""
     out = []
     for t in range(ticks):

@@ -68,7 +68,7 @@ def test_no_module_imports_itself_back() -> None:
         state[node] = 1
         for dep in graph[node]:
             if state.get(dep) == 1:
-                cycles.append(path[path.index(dep):] + [dep])
+                cycles.append(path[path.index(dep) :] + [dep])
             elif dep not in state:
                 visit(dep, path + [dep])
         state[node] = 2

@@ -14,10 +14,10 @@ from ardoise.agents.repulsion import Repulsion
 from ardoise.agents.simple import Constant, Idle
 from ardoise.bus import keys
 from ardoise.bus import messages as m
-from ardoise.sim.tick import combine
 from ardoise.errors import InvalidParameter, MissingKey, UndeclaredWrite
 from ardoise.sim.geometry.collision import CollisionWorld
 from ardoise.sim.model.rotations import angle_between_quats, quat_multiply, rotvec_to_quat
+from ardoise.sim.tick import combine
 from tests.unit.builders import DELTA_OR, DELTA_POS, RADIUS, control, device_input, pose, scene, snapshot
 
 MARGIN = 0.03  # the repulsion's default margin [m]
@@ -289,7 +289,9 @@ def test_repulsion_moves_the_named_arm_joints_out_of_contact() -> None:
     frame = model.frame_pose(model.neutral(), "bottle")
     beside = frame.position + [0.06 + 0.05 - 0.01, 0.0, 0.0]  # a block touching the bottle's side, 1 cm deep
     sc = m.Scene(
-        tick=0, name="arm", leader="manikin",
+        tick=0,
+        name="arm",
+        leader="manikin",
         bodies=[
             m.Body(name="manikin", shape=m.Articulated(model="manikin_bottle"), pose=m.Pose((0.0, 0.0, 0.0)), static=False),
             m.Body(name="block", shape=m.Box(size=(0.1, 0.1, 0.1)), pose=m.Pose(tuple(beside.tolist()))),
@@ -329,7 +331,9 @@ def test_attraction_puts_the_target_ahead_and_to_the_side_for_a_frame_goal() -> 
 
     along_x = tuple(float(v) for v in rpy_to_quat(0.0, math.pi / 2, 0.0))  # z axis along +x
     sc = m.Scene(
-        tick=0, name="stance", leader="manikin",
+        tick=0,
+        name="stance",
+        leader="manikin",
         bodies=[m.Body(name="manikin", shape=m.Articulated(model="manikin"), pose=m.Pose((0.0, 0.0, 0.0)), static=False)],
         target=m.Target(pose=m.Pose((2.0, 1.0, 1.0), along_x), frame="eye"),
     )

@@ -1,6 +1,6 @@
 """The head orientation agent on hand-built snapshots, and driving the manikin's head in a world.
 
-    world/joints + scene target ──▶ HeadOrientation ──joints/manikin (α_b, β_b, θ_b)──▶ world (clamped)
+world/joints + scene target ──▶ HeadOrientation ──joints/manikin (α_b, β_b, θ_b)──▶ world (clamped)
 """
 
 from __future__ import annotations
@@ -101,8 +101,13 @@ def test_the_robot_camera_turns_toward_the_target_with_its_wrist() -> None:
     q = robot.neutral()
     cam = robot.sight(q)
     target = cam.position + np.array([1.0, 0.6, 0.4])  # ahead, to the left and up
-    sc = m.Scene(tick=0, name="r", leader="robot", bodies=[m.Body(name="robot", shape=m.Articulated(model="mobile_manipulator"), pose=m.Pose((0.0, 0.0, 0.0)), static=False)],
-                 target=m.Target(pose=m.Pose(tuple(target.tolist()))))
+    sc = m.Scene(
+        tick=0,
+        name="r",
+        leader="robot",
+        bodies=[m.Body(name="robot", shape=m.Articulated(model="mobile_manipulator"), pose=m.Pose((0.0, 0.0, 0.0)), static=False)],
+        target=m.Target(pose=m.Pose(tuple(target.tolist()))),
+    )
     _e, before = agent.look_error(q, target)
     for tick in range(200):
         snap = Snapshot(tick, {keys.SCENE: sc, keys.JOINTS: m.Joints(tick=tick, positions={"robot": q.tolist()}), keys.CONTROL: control(tick)}, control(tick))

@@ -1,6 +1,6 @@
 """The robot IK agent on hand-built snapshots, and reaching in a world.
 
-    world/joints + scene target ──▶ RobotIK ──joints/<body> (the joints it was given)──▶ world (clamped)
+world/joints + scene target ──▶ RobotIK ──joints/<body> (the joints it was given)──▶ world (clamped)
 """
 
 from __future__ import annotations
@@ -14,9 +14,9 @@ from ardoise.agents.base import Snapshot
 from ardoise.agents.robot_ik import RobotIK
 from ardoise.bus import keys
 from ardoise.bus import messages as m
-from ardoise.sim.tick import combine
 from ardoise.errors import InvalidParameter
 from ardoise.sim.model.rotations import rpy_to_quat
+from ardoise.sim.tick import combine
 from ardoise.sim.world import World
 
 CONTROL = m.ControlState(tick=0, delta_pos=0.01, delta_or=0.02, agents={"ik": m.AgentControl()})

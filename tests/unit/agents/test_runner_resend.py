@@ -7,7 +7,6 @@ with the same bytes, or fetches the state its snapshot still lacks.
 
 from __future__ import annotations
 
-
 from ardoise.agents.base import Contribution, Snapshot
 from ardoise.agents.runner import AgentRunner
 from ardoise.bus import codec, keys

@@ -76,16 +76,12 @@ mocap_frames = st.builds(
     points=st.dictionaries(names, st.builds(m.MocapPoint, position=vec3, orientation=st.one_of(st.none(), quats)), max_size=3),
     occluded=st.lists(names, max_size=2),
 )
-contributions = st.builds(
-    m.Contribution, tick=ticks, agent=names, deltas=st.dictionaries(names, motions, max_size=2), memo=st.dictionaries(names, finite, max_size=2), error=names
-)
+contributions = st.builds(m.Contribution, tick=ticks, agent=names, deltas=st.dictionaries(names, motions, max_size=2), memo=st.dictionaries(names, finite, max_size=2), error=names)
 STRATEGIES: dict[type, st.SearchStrategy] = {
     m.Scene: st.builds(m.Scene, tick=ticks, name=names, leader=names, bodies=st.lists(bodies, max_size=3), target=targets),
     m.Poses: st.builds(m.Poses, tick=ticks, poses=st.dictionaries(names, poses, max_size=3)),
     m.Joints: st.builds(m.Joints, tick=ticks, positions=st.dictionaries(names, st.lists(finite, max_size=6), max_size=2)),
-    m.Collision: st.builds(
-        m.Collision, tick=ticks, in_collision=st.booleans(), penetration_m=finite, clearance_m=finite, contacts=st.lists(names, max_size=3)
-    ),
+    m.Collision: st.builds(m.Collision, tick=ticks, in_collision=st.booleans(), penetration_m=finite, clearance_m=finite, contacts=st.lists(names, max_size=3)),
     m.Contribution: contributions,
     m.AgentMemo: st.builds(m.AgentMemo, tick=ticks, agent=names, values=st.dictionaries(names, finite, max_size=3)),
     m.DeviceSample: samples,
@@ -102,9 +98,7 @@ STRATEGIES: dict[type, st.SearchStrategy] = {
         late=st.lists(names, max_size=2),
         stop=st.booleans(),
     ),
-    m.Ledger: st.builds(
-        m.Ledger, tick=ticks, contributions=st.lists(contributions.map(lambda c: msgspec.Raw(codec.encode(c))), max_size=3)
-    ),
+    m.Ledger: st.builds(m.Ledger, tick=ticks, contributions=st.lists(contributions.map(lambda c: msgspec.Raw(codec.encode(c))), max_size=3)),
     m.Journal: st.builds(
         m.Journal,
         tick=ticks,
@@ -147,7 +141,7 @@ STRATEGIES: dict[type, st.SearchStrategy] = {
     m.Latency: st.builds(m.Latency, tick=ticks, device=names, seq=ints, latency_ns=ints, skipped=st.integers(0, 1000)),
     m.LogLine: st.builds(m.LogLine, tick=ticks, process=names, level=names, text=st.text(max_size=40)),
     m.FmuOutputs: st.builds(m.FmuOutputs, tick=ticks, fmu=names, values=st.dictionaries(names, finite, max_size=3)),
-    m.FmuError: st.builds(m.FmuError, tick=ticks, fmu=names, cause=st.text(max_size=40)),
+    m.FmuFault: st.builds(m.FmuFault, tick=ticks, fmu=names, cause=st.text(max_size=40)),
 }
 
 TAGGED = sorted(

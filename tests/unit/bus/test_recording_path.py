@@ -11,8 +11,8 @@ from pathlib import Path
 
 import pytest
 
-from ardoise.cli import main
 from ardoise.bus.mcapfile import RecordingError, read, recording_path, scan
+from ardoise.cli import main
 from ardoise.recordings.repair import repair
 
 COMMANDS = [
@@ -39,9 +39,7 @@ def missing(p: Path) -> str:
 
 @pytest.mark.parametrize("argv", COMMANDS, ids=" ".join)
 @pytest.mark.parametrize("what", ["directory", "missing"])
-def test_every_command_refuses_a_path_that_is_not_a_recording(
-    argv: list[str], what: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
+def test_every_command_refuses_a_path_that_is_not_a_recording(argv: list[str], what: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """The error is the one line, on stderr, with the path; nothing is written beside it."""
     path = tmp_path / "runs" if what == "directory" else tmp_path / "none.mcap"
     if what == "directory":

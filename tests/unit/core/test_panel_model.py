@@ -1,8 +1,8 @@
 """The panel's model without a bus or a terminal: what it shows, and the request each key sends.
 
-    ControlState, Tick, Rejection ──▶ PanelModel ──▶ rows, header, status line
-                                          │
-                   toggle / rate / scale ─┴──▶ ControlRequest (sender "panel")
+ControlState, Tick, Rejection ──▶ PanelModel ──▶ rows, header, status line
+                                      │
+               toggle / rate / scale ─┴──▶ ControlRequest (sender "panel")
 """
 
 from __future__ import annotations
@@ -10,8 +10,8 @@ from __future__ import annotations
 import pytest
 
 from ardoise.bus import messages as m
-from ardoise.sim.tick import apply_request
 from ardoise.panel_model import PanelError, PanelModel, Row, describe
+from ardoise.sim.tick import apply_request
 
 DP, DO = 0.01, 0.02  # Δ_pos [m], Δ_or [rad]
 DT_NS = 10_000_000  # a 100 Hz tick [ns]
@@ -144,8 +144,7 @@ def test_latest_rejection_is_the_status_line() -> None:
     assert p.rejection_line() == ""
     for count, rate in ((1, 0), (2, -1)):
         p.on_rejection(
-            m.Rejection(tick=-1, by="sim", key="control/request", writer="panel", expected="a valid control request",
-                        got=f"rate must be an integer >= 1 (a period in ticks), got {rate}", count=count)
+            m.Rejection(tick=-1, by="sim", key="control/request", writer="panel", expected="a valid control request", got=f"rate must be an integer >= 1 (a period in ticks), got {rate}", count=count)
         )
     assert p.rejection_line() == "refused by sim (#2): control/request from panel: rate must be an integer >= 1 (a period in ticks), got -1"
 

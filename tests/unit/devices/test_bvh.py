@@ -13,9 +13,7 @@ from ardoise.devices.bvh import BvhClip, axis_rotation, read_bvh
 from ardoise.devices.mocap_errors import MocapError
 
 MOCAP = Path(__file__).resolve().parents[4] / "shared" / "data" / "mocap"
-needs_samples = pytest.mark.skipif(
-    not MOCAP.is_dir(), reason=f"sample mocap files absent: expected them in {MOCAP} (../shared/data/mocap)"
-)
+needs_samples = pytest.mark.skipif(not MOCAP.is_dir(), reason=f"sample mocap files absent: expected them in {MOCAP} (../shared/data/mocap)")
 ZERO = " ".join(["0"] * 15)
 TINY = """HIERARCHY
 ROOT Hips
@@ -125,9 +123,7 @@ def test_bone_lengths_are_kept() -> None:
 def test_tiny_zero_pose(tmp_path: Path) -> None:
     """The hand-written skeleton at rest: positions are the cumulative offsets."""
     poses = read_bvh(write(tmp_path, tiny())).forward_kinematics(0)
-    assert {n: tuple(p.position) for n, p in poses.items()} == {
-        "Hips": (1, 2, 3), "Spine": (1, 7, 3), "Head": (1, 9, 4), "LeftLeg": (3, -2, 3)
-    }
+    assert {n: tuple(p.position) for n, p in poses.items()} == {"Hips": (1, 2, 3), "Spine": (1, 7, 3), "Head": (1, 9, 4), "LeftLeg": (3, -2, 3)}
 
 
 def test_root_z_rotation_turns_children(tmp_path: Path) -> None:
@@ -179,18 +175,16 @@ def test_motion_is_read_only(tmp_path: Path) -> None:
     [
         ("HIERARCHY\n", "", ":1: expected HIERARCHY at the start of a BVH file, got 'ROOT'"),
         ("MOTION\nFrames: 2\nFrame Time: 0.5\nFRAME0\nFRAME1\n", "", ": no MOTION section after the HIERARCHY"),
-        ("3 Zrotation Yrotation Xrotation\n    JOINT Head", "3 Wrotation Yrotation Xrotation\n    JOINT Head",
-         ":9: unknown channel 'Wrotation' in Spine, expected one of Xposition, Yposition, Zposition,"),
-        ("3 Zrotation Yrotation Xrotation\n    JOINT Head", "3 Zrotation Zrotation Xrotation\n    JOINT Head",
-         ":9: unknown channel order in Spine: Zrotation listed twice"),
-        ("3 Zrotation Xrotation Yrotation", "3 Zrotation Xposition Yrotation",
-         ":23: unknown channel order in LeftLeg: Xposition after a rotation channel"),
-        ("3 Zrotation Yrotation Xrotation\n    JOINT Head", "6 Zrotation Yrotation Xrotation\n    JOINT Head",
-         ":10: CHANNELS of Spine declares 6 channels, found 3 before 'JOINT'"),
-        ("3 Zrotation Yrotation Xrotation\n    JOINT Head", "2 Zrotation Yrotation Xrotation\n    JOINT Head",
-         ":9: CHANNELS of Spine declares 2 channels, found more ('Xrotation')"),
-        ("CHANNELS 3 Zrotation Xrotation Yrotation", "CHANNELS three Zrotation Xrotation Yrotation",
-         ":23: CHANNELS of LeftLeg: count 'three' is not a whole number"),
+        (
+            "3 Zrotation Yrotation Xrotation\n    JOINT Head",
+            "3 Wrotation Yrotation Xrotation\n    JOINT Head",
+            ":9: unknown channel 'Wrotation' in Spine, expected one of Xposition, Yposition, Zposition,",
+        ),
+        ("3 Zrotation Yrotation Xrotation\n    JOINT Head", "3 Zrotation Zrotation Xrotation\n    JOINT Head", ":9: unknown channel order in Spine: Zrotation listed twice"),
+        ("3 Zrotation Xrotation Yrotation", "3 Zrotation Xposition Yrotation", ":23: unknown channel order in LeftLeg: Xposition after a rotation channel"),
+        ("3 Zrotation Yrotation Xrotation\n    JOINT Head", "6 Zrotation Yrotation Xrotation\n    JOINT Head", ":10: CHANNELS of Spine declares 6 channels, found 3 before 'JOINT'"),
+        ("3 Zrotation Yrotation Xrotation\n    JOINT Head", "2 Zrotation Yrotation Xrotation\n    JOINT Head", ":9: CHANNELS of Spine declares 2 channels, found more ('Xrotation')"),
+        ("CHANNELS 3 Zrotation Xrotation Yrotation", "CHANNELS three Zrotation Xrotation Yrotation", ":23: CHANNELS of LeftLeg: count 'three' is not a whole number"),
         ("OFFSET 2 -4 0", "OFFSET 2 -4 zero", ":22: OFFSET z of LeftLeg: 'zero' is not a number"),
         ("OFFSET 2 -4 0", "OFFSET 2 nan 0", ":22: OFFSET y of LeftLeg: 'nan' is not finite"),
         ("JOINT LeftLeg", "JOINT Spine", ": joint name 'Spine' is used twice"),
@@ -199,8 +193,7 @@ def test_motion_is_read_only(tmp_path: Path) -> None:
         ("Frames: 2\n", "", ":27: expected 'Frames: <value>' after MOTION, got 'Frame Time: 0.5'"),
         ("FRAME1\n", "FRAME1\n" + ZERO + "\n", ":31 (frame 2): more frame lines than 'Frames: 2' declares"),
         ("FRAME1\n", "", ": truncated: 'Frames: 2' declares 2 frames, the file ends after 1 (line 29)"),
-        ("FRAME1", " ".join(["0"] * 14),
-         ":30 (frame 1): expected 15 values, one per channel, got 14 (file truncated?)"),
+        ("FRAME1", " ".join(["0"] * 14), ":30 (frame 1): expected 15 values, one per channel, got 14 (file truncated?)"),
         ("FRAME1", " ".join(["0"] * 16), ":30 (frame 1): expected 15 values, one per channel, got 16"),
         ("FRAME0", "0 0 0 abc " + " ".join(["0"] * 11), ":29 (frame 0): value 3 'abc' is not a number"),
         ("FRAME0", "nan " + " ".join(["0"] * 14), ":29 (frame 0): value 0 is 'nan', expected a finite number"),

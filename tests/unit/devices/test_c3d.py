@@ -14,9 +14,7 @@ from ardoise.devices.mocap_errors import MocapError
 from ardoise.errors import ArdoiseError
 
 MOCAP = Path(__file__).resolve().parents[4] / "shared" / "data" / "mocap"
-needs_samples = pytest.mark.skipif(
-    not MOCAP.is_dir(), reason=f"sample mocap files absent: expected them in {MOCAP} (../shared/data/mocap)"
-)
+needs_samples = pytest.mark.skipif(not MOCAP.is_dir(), reason=f"sample mocap files absent: expected them in {MOCAP} (../shared/data/mocap)")
 VICON_POINT, VICON_ANALOG = 3, 4  # group ids of POINT and ANALOG in Vicon.c3d
 OPTOTRAK_POINT = 1
 

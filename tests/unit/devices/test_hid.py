@@ -1,6 +1,6 @@
 """HID path: recorded SpaceMouse reports through HidSpaceMouse, and open_hid without hardware.
 
-    spacemouse_reports.txt ──RecordedHid.read──▶ HidSpaceMouse.read ──▶ HidSample
+spacemouse_reports.txt ──RecordedHid.read──▶ HidSpaceMouse.read ──▶ HidSample
 """
 
 from __future__ import annotations
@@ -73,9 +73,7 @@ def test_raw_signs_keep_the_hid_convention() -> None:
 def test_recorded_buttons_press_and_release() -> None:
     """Report 3 bit 0 then bit 1: presses and releases come out once each."""
     buttons = [s for s in replay(REPORTS) if s.report_id == 3]
-    assert [(s.pressed, s.released, s.buttons) for s in buttons] == [
-        ((0,), (), frozenset({0})), ((), (0,), frozenset()),
-        ((1,), (), frozenset({1})), ((), (1,), frozenset())]
+    assert [(s.pressed, s.released, s.buttons) for s in buttons] == [((0,), (), frozenset({0})), ((), (0,), frozenset()), ((1,), (), frozenset({1})), ((), (1,), frozenset())]
 
 
 def test_timestamps_feed_received_ns() -> None:
@@ -107,8 +105,7 @@ def test_values_beyond_full_scale_are_clipped(tmp_path: Path) -> None:
 
 def test_truncated_report_1_is_rejected() -> None:
     """A report 1 of 5 bytes names its length, its bytes and the two layouts."""
-    assert decode_error("015e010000") == ("HID report 1 has 5 bytes (01 5e 01 00 00); expected 7 (x y z) "
-                                          "or 13 (x y z rx ry rz)")
+    assert decode_error("015e010000") == ("HID report 1 has 5 bytes (01 5e 01 00 00); expected 7 (x y z) or 13 (x y z rx ry rz)")
 
 
 def test_truncated_report_2_and_3_are_rejected() -> None:
@@ -119,8 +116,7 @@ def test_truncated_report_2_and_3_are_rejected() -> None:
 
 def test_unknown_report_is_rejected_unless_ignored() -> None:
     """Report 0x17 is rejected with the ids expected, or skipped when listed in ignore_reports."""
-    assert decode_error("1764") == ("unknown HID report id 23 (2 bytes: 17 64); expected 1 (translation), "
-                                    "2 (rotation) or 3 (buttons)")
+    assert decode_error("1764") == ("unknown HID report id 23 (2 bytes: 17 64); expected 1 (translation), 2 (rotation) or 3 (buttons)")
     mouse = HidSpaceMouse(Silent(), ignore_reports={0x17})
     assert mouse.decode(b"\x17\x64").axes == (0.0,) * 6
 
@@ -177,14 +173,13 @@ def test_open_hid_with_no_3dconnexion_device(monkeypatch: pytest.MonkeyPatch) ->
     with pytest.raises(DeviceUnavailable) as info:
         open_hid()
     assert str(info.value) == (
-        "no HID device found for a 3Dconnexion device (vendor 0x256f, or 0x046d with a 3Dconnexion "
-        "product) among 1 HID devices: is it plugged in, or held by spacenavd (then use SpnavClient)?")
+        "no HID device found for a 3Dconnexion device (vendor 0x256f, or 0x046d with a 3Dconnexion product) among 1 HID devices: is it plugged in, or held by spacenavd (then use SpnavClient)?"
+    )
 
 
 def test_open_hid_opens_the_first_3dconnexion_device(monkeypatch: pytest.MonkeyPatch) -> None:
     """The SpaceNavigator entry is opened by path, set non-blocking, and decodes reports."""
-    fake_hidapi(monkeypatch, [{"vendor_id": 0x046D, "product_id": 0xC077, "path": b"/dev/hidraw0"},
-                              {"vendor_id": 0x046D, "product_id": 0xC626, "path": b"/dev/hidraw3"}])
+    fake_hidapi(monkeypatch, [{"vendor_id": 0x046D, "product_id": 0xC077, "path": b"/dev/hidraw0"}, {"vendor_id": 0x046D, "product_id": 0xC626, "path": b"/dev/hidraw3"}])
     with open_hid() as mouse:
         device = mouse._device
         sample = mouse.read()

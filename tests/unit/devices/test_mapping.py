@@ -16,9 +16,7 @@ from ardoise.sim.model.rotations import quat_to_matrix
 
 MOCAP = Path(__file__).resolve().parents[4] / "shared" / "data" / "mocap"
 MAPPINGS = Path(__file__).resolve().parents[3] / "devices" / "mappings"
-needs_samples = pytest.mark.skipif(
-    not MOCAP.is_dir(), reason=f"sample mocap files absent: expected them in {MOCAP} (../shared/data/mocap)"
-)
+needs_samples = pytest.mark.skipif(not MOCAP.is_dir(), reason=f"sample mocap files absent: expected them in {MOCAP} (../shared/data/mocap)")
 CMU_SCALE = 0.056444  # CMU units → [m]
 BOX = ("boite:gauche_ext", "boite:droite_ext", "boite:avant_gauche", "boite:arriere_droit")
 TINY_BVH = """HIERARCHY
@@ -94,9 +92,7 @@ def test_all_markers_occluded_gives_none() -> None:
     """A control point whose markers are all occluded at a frame is None."""
     positions = np.array([[[np.nan] * 3, [1.0, 2.0, 3.0]]])
     mapping = MarkerMapping("m.yaml", {"a": ("A",), "b": ("A", "B")}, scale=2.0, offset=(0.0, 0.0, 1.0))
-    assert mapping.control_points(marker_clip(positions, ("A", "B")), 0) == {
-        "a": None, "b": ControlPoint((2.0, 4.0, 7.0), None)
-    }
+    assert mapping.control_points(marker_clip(positions, ("A", "B")), 0) == {"a": None, "b": ControlPoint((2.0, 4.0, 7.0), None)}
 
 
 def test_axes_scale_offset_on_joints(tmp_path: Path) -> None:
@@ -149,14 +145,11 @@ def test_check_rejects_the_wrong_clip_kind(tmp_path: Path) -> None:
         (GOOD.replace("[y, z, x]", "[x, w, z]"), ":4: field `axes`: axis 'w' is not one of x, y, z, -x, -y, -z"),
         (GOOD.replace("[y, z, x]", "[x, y]"), ":4: field `axes`: Expected `array` of length 3, got 2"),
         (GOOD.replace("scale: 2.0", "scale: -1"), ":2: field `scale`: expected a positive number, got -1.0"),
-        (GOOD.replace("[0, 0, 1]", "[0, 0, .nan]"),
-         ":3: field `offset`: expected finite numbers [m], got [0.0, 0.0, nan]"),
+        (GOOD.replace("[0, 0, 1]", "[0, 0, .nan]"), ":3: field `offset`: expected finite numbers [m], got [0.0, 0.0, nan]"),
         (GOOD.replace("{joint: Hips}", "{joint: ''}"), ":6: field `control_points.pelvis`: expected non-empty"),
-        ("kind: markers\ncontrol_points:\n  box: {markers: []}\n",
-         ":3: field `control_points.box`: expected non-empty"),
+        ("kind: markers\ncontrol_points:\n  box: {markers: []}\n", ":3: field `control_points.box`: expected non-empty"),
         ("kind: markers\ncontrol_points: {}\n", ":2: field `control_points`: expected at least one control point"),
-        ("kind: markers\ncontrol_points:\n  box: {joint: Hips}\n",
-         ":3: field `control_points.box.joint`: unknown field `joint`"),
+        ("kind: markers\ncontrol_points:\n  box: {joint: Hips}\n", ":3: field `control_points.box.joint`: unknown field `joint`"),
         (GOOD + "---\n" + GOOD, ":7: not valid YAML: but found another document"),
         ("", ": empty file, expected a mapping with kind: markers or kind: joints"),
     ],

@@ -15,7 +15,6 @@ from collections.abc import Iterator
 
 import pytest
 
-from ardoise.devices.natnet_receiver import NatNetReceiver
 from ardoise.devices.natnet import (
     NAT_CONNECT,
     NAT_FRAMEOFDATA,
@@ -35,6 +34,7 @@ from ardoise.devices.natnet import (
     unpack_message,
     unpack_server_info,
 )
+from ardoise.devices.natnet_receiver import NatNetReceiver
 from tests.fakes.natnet_server import FakeMotive
 
 
@@ -44,22 +44,33 @@ def h(text: str) -> bytes:
 
 
 HAND = Frame(
-    frame_number=7, timestamp_s=0.5,
+    frame_number=7,
+    timestamp_s=0.5,
     rigid_bodies=(RigidBody(3, (1.0, 2.0, -0.5), (0.0, 0.0, 0.0, 1.0), 0.25, True),),
     marker_sets={"a": ((1.0, 0.0, 0.0),)},
     labeled_markers=(LabeledMarker(0x0001_0002, (0.5, 0.5, 0.5), 0.125, True, 0.0, 0x04),),
-    timecode=0x01020304, timecode_subframe=5, camera_mid_exposure_ticks=100,
-    camera_data_received_ticks=200, transmit_ticks=300, params=0x01,
+    timecode=0x01020304,
+    timecode_subframe=5,
+    camera_mid_exposure_ticks=100,
+    camera_data_received_ticks=200,
+    transmit_ticks=300,
+    params=0x01,
 )
 # Written out by hand from the SDK layout (NatNetClient.py / PacketClient.cpp), not by the packer.
 MARKER_SET = "61 00  01000000  0000803f 00000000 00000000"  # "a\0", 1 marker, (1, 0, 0)
-RIGID_BODY = ("03000000  0000803f 00000040 000000bf"  # id 3, position (1, 2, -0.5)
-              "00000000 00000000 00000000 0000803f"  # orientation x y z w = (0, 0, 0, 1)
-              "0000803e  0100")  # mean error 0.25, params 0x01 tracking valid: 38 bytes
-LABELED = ("02000100  0000003f 0000003f 0000003f"  # id model 1 << 16 | marker 2, position
-           "0000003e  0500  00000000")  # size 0.125, params occluded | model solved, residual 0: 26 bytes
-TIMES = ("04030201 05000000  000000000000e03f"  # timecode, subframe, timestamp 0.5 (float64)
-         "6400000000000000 c800000000000000 2c01000000000000")  # mid-exposure, received, transmit
+RIGID_BODY = (
+    "03000000  0000803f 00000040 000000bf"  # id 3, position (1, 2, -0.5)
+    "00000000 00000000 00000000 0000803f"  # orientation x y z w = (0, 0, 0, 1)
+    "0000803e  0100"
+)  # mean error 0.25, params 0x01 tracking valid: 38 bytes
+LABELED = (
+    "02000100  0000003f 0000003f 0000003f"  # id model 1 << 16 | marker 2, position
+    "0000003e  0500  00000000"
+)  # size 0.125, params occluded | model solved, residual 0: 26 bytes
+TIMES = (
+    "04030201 05000000  000000000000e03f"  # timecode, subframe, timestamp 0.5 (float64)
+    "6400000000000000 c800000000000000 2c01000000000000"
+)  # mid-exposure, received, transmit
 V30 = h(f"""
 07000000                 # +0   frame number 7
 01000000 {MARKER_SET}    # +4   marker sets: 1
@@ -100,7 +111,7 @@ def test_force_plates_and_devices_are_counted_and_skipped(version: tuple[int, in
     blocks = f"01000000 1c000000 {plate}" if version == (4, 1) else f"01000000 {plate}"
     data = V41 if version == (4, 1) else V30
     offset = 134 if version == (4, 1) else 106
-    patched = data[:offset] + h(blocks + empty) + data[offset + 2 * len(h(empty)):]
+    patched = data[:offset] + h(blocks + empty) + data[offset + 2 * len(h(empty)) :]
     expected = HAND_41 if version == (4, 1) else HAND
     assert unpack_frame(patched, version) == dataclasses.replace(expected, force_plate_count=1)
 
@@ -108,14 +119,21 @@ def test_force_plates_and_devices_are_counted_and_skipped(version: tuple[int, in
 def rich_frame(number: int, precision: bool) -> Frame:
     bone = RigidBody(9, (0.25, 0.5, 0.75), (0.5, 0.5, 0.5, 0.5), 0.001953125, False)
     return Frame(
-        frame_number=number, timestamp_s=number / 120.0,
+        frame_number=number,
+        timestamp_s=number / 120.0,
         rigid_bodies=(bone, dataclasses.replace(bone, id=10, tracking_valid=True)),
         marker_sets={"wand": ((0.0, 1.0, 2.0), (3.0, 4.0, 5.0)), "all": ()},
-        unlabeled_markers=((-1.0, -2.0, -3.0),), skeletons=(Skeleton(1, (bone,)), Skeleton(2)),
+        unlabeled_markers=((-1.0, -2.0, -3.0),),
+        skeletons=(Skeleton(1, (bone,)), Skeleton(2)),
         labeled_markers=tuple(LabeledMarker(j, (j / 8, 0.0, 1.0), 0.015625, j % 2 == 0, 0.5, 0x08) for j in range(5)),
-        timecode=0x0A0B0C0D, timecode_subframe=3, camera_mid_exposure_ticks=2**40,
-        camera_data_received_ticks=2**40 + 7, transmit_ticks=2**63 - 1, params=0x02,
-        precision_timestamp_s=1_700_000_000 if precision else 0, precision_timestamp_fraction=5 if precision else 0,
+        timecode=0x0A0B0C0D,
+        timecode_subframe=3,
+        camera_mid_exposure_ticks=2**40,
+        camera_data_received_ticks=2**40 + 7,
+        transmit_ticks=2**63 - 1,
+        params=0x02,
+        precision_timestamp_s=1_700_000_000 if precision else 0,
+        precision_timestamp_fraction=5 if precision else 0,
     )
 
 
@@ -128,28 +146,46 @@ def test_round_trip(version: tuple[int, int]) -> None:
 
 def test_truncation_names_field_offset_and_sizes() -> None:
     """A frame cut inside a field says which field, at which offset, and how many bytes came."""
-    with pytest.raises(NatNetError, match=r"^truncated NAT_FRAMEOFDATA at suffix timestamp \(offset 122\): "
-                                          r"expected 8 bytes, 4 arrived$"):
+    with pytest.raises(
+        NatNetError,
+        match=r"^truncated NAT_FRAMEOFDATA at suffix timestamp \(offset 122\): "
+        r"expected 8 bytes, 4 arrived$",
+    ):
         unpack_frame(V30[:126], (3, 0))
-    with pytest.raises(NatNetError, match=r"^truncated NAT_FRAMEOFDATA at labeled marker count \(offset 76\): "
-                                          r"expected 4 bytes, 2 arrived$"):
+    with pytest.raises(
+        NatNetError,
+        match=r"^truncated NAT_FRAMEOFDATA at labeled marker count \(offset 76\): "
+        r"expected 4 bytes, 2 arrived$",
+    ):
         unpack_frame(V30[:78], (3, 0))
-    with pytest.raises(NatNetError, match=r"^truncated NAT_FRAMEOFDATA at marker set 'a' marker count "
-                                          r"\(offset 10\): expected 4 bytes, 3 arrived$"):
+    with pytest.raises(
+        NatNetError,
+        match=r"^truncated NAT_FRAMEOFDATA at marker set 'a' marker count "
+        r"\(offset 10\): expected 4 bytes, 3 arrived$",
+    ):
         unpack_frame(V30[:13], (3, 0))
-    with pytest.raises(NatNetError, match=r"^truncated NAT_FRAMEOFDATA at marker set 0 name \(offset 8\): "
-                                          r"no NUL terminator in the 6 bytes left$"):
+    with pytest.raises(
+        NatNetError,
+        match=r"^truncated NAT_FRAMEOFDATA at marker set 0 name \(offset 8\): "
+        r"no NUL terminator in the 6 bytes left$",
+    ):
         unpack_frame(h("07000000 01000000") + b"abcdef", (3, 0))
-    with pytest.raises(NatNetError, match=r"^absurd rigid body count 1 at offset 30: needs at least 38 bytes, "
-                                          r"34 remain \(or the packet was cut\)$"):
+    with pytest.raises(
+        NatNetError,
+        match=r"^absurd rigid body count 1 at offset 30: needs at least 38 bytes, "
+        r"34 remain \(or the packet was cut\)$",
+    ):
         unpack_frame(V30[:68], (3, 0))
 
 
 def test_absurd_count_is_rejected() -> None:
     """A count that needs more bytes than remain is an error naming the count and the offset."""
     data = V30[:30] + (1_000_000).to_bytes(4, "little") + V30[34:]
-    with pytest.raises(NatNetError, match=r"^absurd rigid body count 1000000 at offset 30: "
-                                          r"needs at least 38000000 bytes, 126 remain \(or the packet was cut\)$"):
+    with pytest.raises(
+        NatNetError,
+        match=r"^absurd rigid body count 1000000 at offset 30: "
+        r"needs at least 38000000 bytes, 126 remain \(or the packet was cut\)$",
+    ):
         unpack_frame(data, (3, 0))
 
 
@@ -173,8 +209,11 @@ def test_wrong_version_is_an_error_not_a_misread() -> None:
 def test_non_finite_rigid_body_rejects_the_frame() -> None:
     """A NaN or infinite pose rejects the whole frame, naming the body, its id and offset."""
     bad = dataclasses.replace(HAND, rigid_bodies=(RigidBody(3, (math.nan, 2.0, -0.5), (0.0, 0.0, 0.0, 1.0)),))
-    with pytest.raises(NatNetError, match=r"^rigid body 0 \(id 3, offset 34\) has a non-finite pose: "
-                                          r"position \(nan, 2.0, -0.5\), orientation \(0.0, 0.0, 0.0, 1.0\); frame rejected$"):
+    with pytest.raises(
+        NatNetError,
+        match=r"^rigid body 0 \(id 3, offset 34\) has a non-finite pose: "
+        r"position \(nan, 2.0, -0.5\), orientation \(0.0, 0.0, 0.0, 1.0\); frame rejected$",
+    ):
         unpack_frame(pack_frame(bad, (3, 0)), (3, 0))
     bone = RigidBody(1, (0.0, 0.0, 0.0), (0.0, 0.0, math.inf, 1.0))
     with pytest.raises(NatNetError, match=r"^skeleton 0 rigid body 0 \(id 1, offset \d+\) has a non-finite pose"):
@@ -195,7 +234,7 @@ def test_connect_and_server_info_layouts() -> None:
     """NAT_CONNECT is the SDK's 271-byte sSender + options; NAT_SERVERINFO is sSender_Server."""
     packet = pack_connect((4, 1, 0, 0))
     assert packet[:4] == h("0000 0f01") and len(packet) == 4 + 271 and packet[4:8] == b"Ping"
-    assert packet[4 + 264:4 + 269] == h("00 04010000")  # subscribedDataOnly, requested bitstream
+    assert packet[4 + 264 : 4 + 269] == h("00 04010000")  # subscribedDataOnly, requested bitstream
     assert unpack_connect(unpack_message(packet)[1]) == ("Ping", (4, 1, 0, 0))
     info = ServerInfo("Motive", (3, 1, 2, 0), (4, 1, 0, 0), 10_000_000, 1511, True, "239.255.42.99")
     payload = pack_server_info(info)
@@ -251,8 +290,7 @@ def test_truncated_packets_are_rejected_and_counted(link: tuple[FakeMotive, NatN
     motive.send_truncated(stream_frame(3), cut=2, fix_header=True)
     motive.send_frame(stream_frame(4))
     assert receiver.recv_frame(2.0) == stream_frame(4)
-    assert str(receiver.last_error) == (f"truncated NAT_FRAMEOFDATA at suffix end_of_data (offset {full - 4}): "
-                                        "expected 4 bytes, 2 arrived")
+    assert str(receiver.last_error) == (f"truncated NAT_FRAMEOFDATA at suffix end_of_data (offset {full - 4}): expected 4 bytes, 2 arrived")
     assert (receiver.received, receiver.rejected) == (2, 2)
 
 

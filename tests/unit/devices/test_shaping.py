@@ -89,8 +89,7 @@ def test_spacenavd_counts_are_normalised_by_full_scale() -> None:
 def test_bad_parameters_name_what_was_expected() -> None:
     """Each bad parameter names the field, the rule and the value."""
     assert error_of(dead_zone=1.0) == "dead_zone for x must be in [0, 1), got 1.0"
-    assert error_of(sensitivity=[1, 1, -1, 1, 1, 1]) == (
-        "sensitivity for z must be a finite number >= 0 (write '-z' in axes to invert), got -1.0")
+    assert error_of(sensitivity=[1, 1, -1, 1, 1, 1]) == ("sensitivity for z must be a finite number >= 0 (write '-z' in axes to invert), got -1.0")
     assert error_of(sensitivity=[1, 2]) == "sensitivity must be one number or a list of 6 (x y z rx ry rz), got 2 values"
     assert error_of(sensitivity=math.nan).startswith("sensitivity for x must be a finite number >= 0")
     assert error_of(full_scale=0) == "full_scale must be a finite number of counts > 0, got 0"
@@ -98,20 +97,21 @@ def test_bad_parameters_name_what_was_expected() -> None:
 
 def test_bad_axis_maps_are_rejected() -> None:
     """Unknown names, duplicates and wrong lengths in axes are explained."""
-    assert error_of(axes=["x", "y", "w", "rx", "ry", "rz"]) == (
-        "axes[2]: expected one of x, y, z, rx, ry, rz with an optional '-', got 'w'")
-    assert error_of(axes=["x", "z", "-z", "rx", "ry", "rz"]) == (
-        "axes names 'z' twice (axes[1] and axes[2]); each device axis must appear once")
+    assert error_of(axes=["x", "y", "w", "rx", "ry", "rz"]) == ("axes[2]: expected one of x, y, z, rx, ry, rz with an optional '-', got 'w'")
+    assert error_of(axes=["x", "z", "-z", "rx", "ry", "rz"]) == ("axes names 'z' twice (axes[1] and axes[2]); each device axis must appear once")
     assert error_of(axes=["x", "y"]) == "axes must list 6 device axes (x y z rx ry rz), got 2"
 
 
 def test_button_actions_are_parsed() -> None:
     """The four launch-file forms become Actions with kind, agent and value."""
-    buttons = ButtonMap({0: "pause:operator", 1: "work:operator", 2: "rate:attraction:1",
-                         "3": "delta_pos:0.02", 4: "delta_or:0.1"})
-    assert buttons.actions == {0: Action("pause", "operator"), 1: Action("work", "operator"),
-                               2: Action("rate", "attraction", 1.0), 3: Action("delta_pos", None, 0.02),
-                               4: Action("delta_or", None, 0.1)}
+    buttons = ButtonMap({0: "pause:operator", 1: "work:operator", 2: "rate:attraction:1", "3": "delta_pos:0.02", 4: "delta_or:0.1"})
+    assert buttons.actions == {
+        0: Action("pause", "operator"),
+        1: Action("work", "operator"),
+        2: Action("rate", "attraction", 1.0),
+        3: Action("delta_pos", None, 0.02),
+        4: Action("delta_or", None, 0.1),
+    }
 
 
 def test_action_fires_on_press_only() -> None:
@@ -122,21 +122,27 @@ def test_action_fires_on_press_only() -> None:
     assert buttons.action(7, pressed=True) is None
 
 
-@pytest.mark.parametrize(("mapping", "message"), [
-    ({2: "jump:operator"}, "button 2: unknown action 'jump' in 'jump:operator'; expected one of "
-                           "pause:<agent>, work:<agent>, rate:<agent>:<value>, delta_pos:<value>, delta_or:<value>, "
-                           "guide_on:<guide>, guide_off:<guide>"),
-    ({2: "rate:attraction"}, "button 2: bad action 'rate:attraction'; expected rate:<agent>:<value>"),
-    ({0: "pause:"}, "button 0: bad agent name '' in 'pause:'; expected a letter then letters, digits, '_' or '-'"),
-    ({0: "pause:operator:1"}, "button 0: bad action 'pause:operator:1'; expected pause:<agent>"),
-    ({3: "delta_pos:abc"}, "button 3: bad value 'abc' in 'delta_pos:abc'; expected a finite number > 0 [m]"),
-    ({3: "delta_pos:-0.02"}, "button 3: bad value '-0.02' in 'delta_pos:-0.02'; expected a finite number > 0 [m]"),
-    ({2: "rate:attraction:nan"}, "button 2: bad value 'nan' in 'rate:attraction:nan'; expected a finite number > 0"),
-    ({1: 3}, "button 1: expected an action string like 'pause:operator', got 3"),
-    ({-1: "pause:operator"}, "button -1: expected a button number >= 0"),
-    ({"left": "pause:operator"}, "button 'left': expected a button number >= 0"),
-    ({0: "pause:a", "0": "work:a"}, "button 0 is mapped twice"),
-])
+@pytest.mark.parametrize(
+    ("mapping", "message"),
+    [
+        (
+            {2: "jump:operator"},
+            "button 2: unknown action 'jump' in 'jump:operator'; expected one of "
+            "pause:<agent>, work:<agent>, rate:<agent>:<value>, delta_pos:<value>, delta_or:<value>, "
+            "guide_on:<guide>, guide_off:<guide>",
+        ),
+        ({2: "rate:attraction"}, "button 2: bad action 'rate:attraction'; expected rate:<agent>:<value>"),
+        ({0: "pause:"}, "button 0: bad agent name '' in 'pause:'; expected a letter then letters, digits, '_' or '-'"),
+        ({0: "pause:operator:1"}, "button 0: bad action 'pause:operator:1'; expected pause:<agent>"),
+        ({3: "delta_pos:abc"}, "button 3: bad value 'abc' in 'delta_pos:abc'; expected a finite number > 0 [m]"),
+        ({3: "delta_pos:-0.02"}, "button 3: bad value '-0.02' in 'delta_pos:-0.02'; expected a finite number > 0 [m]"),
+        ({2: "rate:attraction:nan"}, "button 2: bad value 'nan' in 'rate:attraction:nan'; expected a finite number > 0"),
+        ({1: 3}, "button 1: expected an action string like 'pause:operator', got 3"),
+        ({-1: "pause:operator"}, "button -1: expected a button number >= 0"),
+        ({"left": "pause:operator"}, "button 'left': expected a button number >= 0"),
+        ({0: "pause:a", "0": "work:a"}, "button 0 is mapped twice"),
+    ],
+)
 def test_bad_button_actions_name_the_button_and_the_action(mapping: dict[object, object], message: str) -> None:
     """Each bad entry names the button, the offending action and the expected form."""
     assert button_error(mapping) == message

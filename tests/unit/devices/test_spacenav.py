@@ -1,7 +1,7 @@
 """spacenavd client against a fake daemon on a UNIX socket in tmp_path.
 
-    FakeSpacenavd (thread, AF_UNIX) ──32-byte events──▶ SpnavClient.read_event
-                  ◀──handshake, v1 requests──────────┘
+FakeSpacenavd (thread, AF_UNIX) ──32-byte events──▶ SpnavClient.read_event
+              ◀──handshake, v1 requests──────────┘
 """
 
 from __future__ import annotations
@@ -42,8 +42,7 @@ def sock_path(tmp_path: Path) -> Path:
 
 def client(path: Path, **kwargs: object) -> SpnavClient:
     counter = ticking_clock()
-    return SpnavClient(path, handshake_timeout_s=V0_HANDSHAKE, clock_ns=lambda: next(counter),
-                       **kwargs)  # type: ignore[arg-type]
+    return SpnavClient(path, handshake_timeout_s=V0_HANDSHAKE, clock_ns=lambda: next(counter), **kwargs)  # type: ignore[arg-type]
 
 
 def test_v0_daemon_gets_no_handshake_answer_and_sensitivity_is_restored(sock_path: Path) -> None:
@@ -67,8 +66,7 @@ def test_v1_device_info_is_queried_with_chunked_strings(sock_path: Path) -> None
     """device_info() decodes DEV_NAME/DEV_PATH strings and the integer device queries."""
     with FakeSpacenavd(sock_path, version=1) as daemon, client(sock_path) as c:
         info = c.device_info()
-    assert info == DeviceInfo(name="3Dconnexion SpaceNavigator", path="/dev/input/event5",
-                              n_axes=6, n_buttons=2, usb_id=(0x046D, 0xC626), device_type=0x206)
+    assert info == DeviceInfo(name="3Dconnexion SpaceNavigator", path="/dev/input/event5", n_axes=6, n_buttons=2, usb_id=(0x046D, 0xC626), device_type=0x206)
     assert 0x2000 in daemon.requests and 0x2005 in daemon.requests
 
 

@@ -6,16 +6,16 @@ from pathlib import Path
 
 import pytest
 
-from ardoise.launch import access, hosts, security
-from ardoise.spec import launch as launchfile
-from ardoise.launch.load import load as load_launch
 from ardoise.errors import SpecError
+from ardoise.launch import access, hosts, security
+from ardoise.launch.load import load as load_launch
+from ardoise.spec import launch as launchfile
 
 ROOT = Path(__file__).resolve().parents[3]
 TRAP = ROOT / "scenarios" / "trap"
 
 HEAD = f"""run: split
-scene: {TRAP / 'scene.yaml'}
+scene: {TRAP / "scene.yaml"}
 hosts:
   a: {{address: 10.0.0.1}}
   b: {{address: 10.0.0.2, port: 7500}}
@@ -132,4 +132,3 @@ def test_a_host_plan_connects_the_routers_and_the_local_processes(tmp_path: Path
     plan = hosts.plan(one, hosts.LOCAL, tmp_path / "run3")
     assert {c.listen[0] for c in plan.child_configs.values()} == {"tcp/127.0.0.1:0"}
     assert {tuple(c.connect) for c in plan.child_configs.values()} == {(plan.local_endpoint,)} and plan.primary
-

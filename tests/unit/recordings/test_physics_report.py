@@ -12,9 +12,9 @@ import json
 from pathlib import Path
 
 from ardoise.bus import codec, keys
+from ardoise.bus.mcapfile import McapSink
 from ardoise.cli import build_parser
 from ardoise.recordings.report import physics as physics_report
-from ardoise.bus.mcapfile import McapSink
 from ardoise.sim.scene import load_scene
 
 from ..physics_builders import SCENARIOS, play_scenario

@@ -22,8 +22,8 @@ from mcap.reader import make_reader
 from ardoise.bus import codec, keys
 from ardoise.bus import messages as m
 from ardoise.bus.keys import Key
-from ardoise.recordings.info import info
 from ardoise.bus.mcapfile import McapSink, RecordingError, read
+from ardoise.recordings.info import info
 from ardoise.recordings.recorder import Recorder
 from ardoise.recordings.verify import compare
 
@@ -426,7 +426,11 @@ def test_journals_sent_again_or_after_a_gap_are_recorded_once_in_order(tmp_path:
     is skipped and acknowledged again, one that came after a lost one waits for it, and a lockstep
     device's sample sent twice is recorded once. The file is the one without the outage."""
     a, b = tmp_path / "a.mcap", tmp_path / "b.mcap"
-    sample = item(keys.DEVICE("spacemouse"), m.DeviceSample(tick=2, device="spacemouse", seq=3, device_time_ns=2 * DT_NS, received_ns=0, translation=(0.1, 0.0, 0.0), rotation=(0.0, 0.0, 0.0)), writer="spacemouse")
+    sample = item(
+        keys.DEVICE("spacemouse"),
+        m.DeviceSample(tick=2, device="spacemouse", seq=3, device_time_ns=2 * DT_NS, received_ns=0, translation=(0.1, 0.0, 0.0), rotation=(0.0, 0.0, 0.0)),
+        writer="spacemouse",
+    )
     clean = journalled(arrival(0, batches()), every=1)
     clean.insert(6, sample)
     record(a, clean)

@@ -19,10 +19,10 @@ from mcap.writer import Writer
 
 from ardoise.bus import codec, keys
 from ardoise.bus import messages as m
+from ardoise.bus.mcapfile import McapSink, RecordingError, read
 from ardoise.cli import main
 from ardoise.errors import InvalidParameter
 from ardoise.recordings.info import info
-from ardoise.bus.mcapfile import McapSink, RecordingError, read
 from ardoise.recordings.repair import repair
 
 DT_NS = 10_000_000
@@ -216,9 +216,7 @@ def test_repair_refuses_a_complete_file_unless_forced(closed: tuple[Path, list[M
     path, written = closed
     with pytest.raises(RecordingError) as exc:
         repair(path)
-    assert str(exc.value) == (
-        f"{path}: complete already (expected a file cut mid-write, got one closed with its footer and index): nothing to repair; --force rewrites it anyway"
-    )
+    assert str(exc.value) == (f"{path}: complete already (expected a file cut mid-write, got one closed with its footer and index): nothing to repair; --force rewrites it anyway")
     report = repair(path, tmp_path / "again.mcap", force=True)
     msgs, meta = indexed(report.output)
     assert msgs == written and report.was_complete and report.discarded_bytes == 0

@@ -24,9 +24,9 @@ from mcap.records import Channel, Chunk, Message
 from mcap.stream_reader import StreamReader, breakup_chunk
 
 from ardoise.bus import codec, keys
+from ardoise.bus.mcapfile import McapSink, read
 from ardoise.cli import main
 from ardoise.recordings.info import info
-from ardoise.bus.mcapfile import McapSink, read
 from ardoise.recordings.repair import repair
 from tests.unit.recordings.test_repair import RUN, Clock, Msg, indexed, write_ticks
 

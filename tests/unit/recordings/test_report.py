@@ -20,8 +20,8 @@ import pytest
 
 from ardoise.bus import codec, keys
 from ardoise.bus import messages as m
-from ardoise.errors import InvalidParameter
 from ardoise.bus.mcapfile import McapSink, RecordingError
+from ardoise.errors import InvalidParameter
 from ardoise.recordings.report.measures import RULA_NECK_HIGH
 from ardoise.recordings.report.scenario import load, report, rula_neck_score, write
 from ardoise.sim.model.models import build
@@ -88,8 +88,20 @@ def manikin_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, m.Scene
 @pytest.mark.parametrize(
     ("degrees", "score"),
     [
-        ((5, 0, 0), 1), ((0, 0, 0), 1), ((10, 0, 0), 1), ((15, 0, 0), 2), ((20, 0, 0), 2), ((30, 0, 0), 3), ((-10, 0, 0), 4),
-        ((5, 0, 15), 2), ((5, 15, 0), 2), ((5, 0, -15), 2), ((5, -15, 0), 2), ((30, 15, 15), 5), ((-10, 15, 15), 6), ((5, 10, 10), 1),
+        ((5, 0, 0), 1),
+        ((0, 0, 0), 1),
+        ((10, 0, 0), 1),
+        ((15, 0, 0), 2),
+        ((20, 0, 0), 2),
+        ((30, 0, 0), 3),
+        ((-10, 0, 0), 4),
+        ((5, 0, 15), 2),
+        ((5, 15, 0), 2),
+        ((5, 0, -15), 2),
+        ((5, -15, 0), 2),
+        ((30, 15, 15), 5),
+        ((-10, 15, 15), 6),
+        ((5, 10, 10), 1),
     ],
 )
 def test_rula_neck_score(degrees: tuple[float, float, float], score: int) -> None:

@@ -1,7 +1,7 @@
 """The Rerun view's mapping, without a bus: hand-made messages -> an .rrd, read back.
 
-    SceneView(rec) <- Scene, Poses, Joints, Collision, ControlState, Contribution, AgentMemo
-        └── rec.save(tmp/x.rrd) ──▶ read_rrd ──▶ entities, columns by tick
+SceneView(rec) <- Scene, Poses, Joints, Collision, ControlState, Contribution, AgentMemo
+    └── rec.save(tmp/x.rrd) ──▶ read_rrd ──▶ entities, columns by tick
 """
 
 from __future__ import annotations

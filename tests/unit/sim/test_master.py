@@ -1,6 +1,6 @@
 """The master agent without a bus: a fake bus answers each tick at once, in an order the test picks.
 
-    Master ──Tick──▶ FakeBus ──contributions (any order)──▶ Master._on_contribution
+Master ──Tick──▶ FakeBus ──contributions (any order)──▶ Master._on_contribution
 """
 
 from __future__ import annotations

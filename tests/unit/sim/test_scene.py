@@ -125,9 +125,7 @@ def test_unknown_shape_type_names_line(tmp_path: Path) -> None:
 def test_duplicate_body_name(tmp_path: Path) -> None:
     """A repeated body name names its line and the line of the first one."""
     msg = error_of(tmp_path, BASE.replace("name: ball", "name: panel_left"))
-    assert msg.endswith(
-        "scene.yaml:8: field `bodies[1].name`: duplicate body name `panel_left` (first defined at line 4)"
-    )
+    assert msg.endswith("scene.yaml:8: field `bodies[1].name`: duplicate body name `panel_left` (first defined at line 4)")
 
 
 def test_missing_leader(tmp_path: Path) -> None:

@@ -1,6 +1,6 @@
 """Articulated bodies in the world: the manikin moved by trunk and joint contributions.
 
-    motion/leader (x, y, yaw) ──▶ planar base      joints/manikin (head) ──▶ neck joints, clamped
+motion/leader (x, y, yaw) ──▶ planar base      joints/manikin (head) ──▶ neck joints, clamped
 """
 
 from __future__ import annotations
@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from ardoise.bus import messages as m
-from ardoise.sim.tick import Displacement, JointDisplacement, combine
 from ardoise.sim.model.models import build
+from ardoise.sim.tick import Displacement, JointDisplacement, combine
 from ardoise.sim.world import World
 
 WALL = m.Body(name="wall", shape=m.Box(size=(0.1, 4.0, 3.0)), pose=m.Pose((1.5, 0.0, 1.5)))

@@ -20,11 +20,12 @@ import yaml
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
-from ardoise.launch.load import load as load_launch
-from ardoise.spec import launch, limits, loader as specfile
 from ardoise.bus import messages as m
-from ardoise.sim.tick import apply_request
 from ardoise.errors import SpecError
+from ardoise.launch.load import load as load_launch
+from ardoise.sim.tick import apply_request
+from ardoise.spec import launch, limits
+from ardoise.spec import loader as specfile
 
 SCENE = """\
 name: ball
@@ -69,26 +70,29 @@ def error_of(folder: Path, text: str) -> str:
 # --- the launch file's numbers -----------------------------------------------------------------------
 
 
-@pytest.mark.parametrize(("new", "expected"), [
-    ("tick_hz: .nan", "2: field `tick_hz`: must be a finite number, got nan"),
-    ("tick_hz: .inf", "2: field `tick_hz`: must be a finite number, got inf"),
-    ("tick_hz: -.inf", "2: field `tick_hz`: must be a finite number, got -inf"),
-    ("tick_hz: 1.0e+309", "2: field `tick_hz`: must be a finite number, got inf"),
-    ("tick_hz: 200000", "2: field `tick_hz`: must be <= 100000 [Hz], got 200000.0"),
-    ("tick_hz: 1e309", "2: field `tick_hz`: Expected `float`, got `str` '1e309' (YAML reads an exponent without a '.' as text: write e.g. 1.0e3 for 1000)"),
-    ("tick_hz: 50\nmax_ticks: -1", "3: field `max_ticks`: must be >= 1, got -1"),
-    ("tick_hz: 50\nmax_ticks: 10000000000000", "3: field `max_ticks`: must be <= 1000000000000, got 10000000000000"),
-    ("tick_hz: 50\nmax_ticks: 1.5", "3: field `max_ticks`: Expected `int`, got `float`"),
-    ("tick_hz: 50\ndelta_pos: 1.5", "3: field `delta_pos`: must be <= 1 [m], got 1.5"),
-    ("tick_hz: 50\ndelta_pos: 0", "3: field `delta_pos`: must be > 0, got 0.0"),
-    ("tick_hz: 50\ndelta_or: 3.2", "3: field `delta_or`: must be <= π = 3.14159 [rad], got 3.2"),
-    ("tick_hz: 50\ndelta_or: .nan", "3: field `delta_or`: must be a finite number, got nan"),
-    ("tick_hz: 50\ndeadline_s: 0", "3: field `deadline_s`: must be > 0, got 0.0"),
-    ("tick_hz: 50\ndeadline_s: 1.0e+100", "3: field `deadline_s`: must be <= 86400 [s], got 1e+100"),
-    ("tick_hz: 50\nstall_timeout_s: -1", "3: field `stall_timeout_s`: must be >= 0 (0: never), got -1.0"),
-    ("tick_hz: 50\nstall_timeout_s: .inf", "3: field `stall_timeout_s`: must be a finite number, got inf"),
-    ("tick_hz: 50\nseed: 9223372036854775808", "3: field `seed`: must be an integer <= 9223372036854775807 (0: the scene's start as written), got 9223372036854775808"),
-])
+@pytest.mark.parametrize(
+    ("new", "expected"),
+    [
+        ("tick_hz: .nan", "2: field `tick_hz`: must be a finite number, got nan"),
+        ("tick_hz: .inf", "2: field `tick_hz`: must be a finite number, got inf"),
+        ("tick_hz: -.inf", "2: field `tick_hz`: must be a finite number, got -inf"),
+        ("tick_hz: 1.0e+309", "2: field `tick_hz`: must be a finite number, got inf"),
+        ("tick_hz: 200000", "2: field `tick_hz`: must be <= 100000 [Hz], got 200000.0"),
+        ("tick_hz: 1e309", "2: field `tick_hz`: Expected `float`, got `str` '1e309' (YAML reads an exponent without a '.' as text: write e.g. 1.0e3 for 1000)"),
+        ("tick_hz: 50\nmax_ticks: -1", "3: field `max_ticks`: must be >= 1, got -1"),
+        ("tick_hz: 50\nmax_ticks: 10000000000000", "3: field `max_ticks`: must be <= 1000000000000, got 10000000000000"),
+        ("tick_hz: 50\nmax_ticks: 1.5", "3: field `max_ticks`: Expected `int`, got `float`"),
+        ("tick_hz: 50\ndelta_pos: 1.5", "3: field `delta_pos`: must be <= 1 [m], got 1.5"),
+        ("tick_hz: 50\ndelta_pos: 0", "3: field `delta_pos`: must be > 0, got 0.0"),
+        ("tick_hz: 50\ndelta_or: 3.2", "3: field `delta_or`: must be <= π = 3.14159 [rad], got 3.2"),
+        ("tick_hz: 50\ndelta_or: .nan", "3: field `delta_or`: must be a finite number, got nan"),
+        ("tick_hz: 50\ndeadline_s: 0", "3: field `deadline_s`: must be > 0, got 0.0"),
+        ("tick_hz: 50\ndeadline_s: 1.0e+100", "3: field `deadline_s`: must be <= 86400 [s], got 1e+100"),
+        ("tick_hz: 50\nstall_timeout_s: -1", "3: field `stall_timeout_s`: must be >= 0 (0: never), got -1.0"),
+        ("tick_hz: 50\nstall_timeout_s: .inf", "3: field `stall_timeout_s`: must be a finite number, got inf"),
+        ("tick_hz: 50\nseed: 9223372036854775808", "3: field `seed`: must be an integer <= 9223372036854775807 (0: the scene's start as written), got 9223372036854775808"),
+    ],
+)
 def test_top_level_numbers(folder: Path, new: str, expected: str) -> None:
     """Non-finite, non-positive and too large values are refused at their line, saying the bound and the value."""
     assert error_of(folder, LAUNCH.replace("tick_hz: 50", new)) == expected
@@ -102,27 +106,27 @@ def test_limits_hold_at_their_bounds(folder: Path) -> None:
     assert (s.tick_hz, s.delta_pos, s.delta_or, s.stall_timeout_s, s.max_ticks) == (100000.0, 1.0, math.pi, 0.0, 10**12)
 
 
-@pytest.mark.parametrize(("old", "new", "expected"), [
-    ("rate: 3", "rate: 2000000", "6: field `agents[1].rate`: must be an integer <= 1000000 (a period in ticks), got 2000000"),
-    ("rate: 3", "rate: 3, max_restarts: -1", "6: field `agents[1].max_restarts`: must be an integer >= 0, got -1"),
-    ("gain: 0.5", "gain: .nan", "6: field `agents[1].params.gain`: must be a finite number, got nan"),
-    ("gain: 0.5", "gain: [1.0, -.inf]", "6: field `agents[1].params.gain[1]`: must be a finite number, got -inf"),
-    ("file: pad.csv}", "file: pad.csv, max_restarts: 5000}", "8: field `devices[0].max_restarts`: must be an integer <= 1000, got 5000"),
-    ("file: pad.csv}", "file: pad.csv, port: 0}", "8: field `devices[0].port`: must be a port >= 1, got 0"),
-    ("file: pad.csv}", "file: pad.csv, port: 70000}", "8: field `devices[0].port`: must be a port <= 65535, got 70000"),
-    ("file: pad.csv}", "file: pad.csv, shaping: {dead_zone: 1.0}}", "8: field `devices[0].shaping.dead_zone`: must be < 1, got 1.0"),
-    ("file: pad.csv}", "file: pad.csv, shaping: {full_scale: 0}}", "8: field `devices[0].shaping.full_scale`: must be > 0, got 0.0"),
-    ("file: pad.csv}", "file: pad.csv, shaping: {sensitivity: .inf}}", "8: field `devices[0].shaping.sensitivity`: must be a finite number, got inf"),
-    ("file: pad.csv}", "file: pad.csv, shaping: {sensitivity: [1, 1, 1]}}",
-     "8: field `devices[0].shaping`: sensitivity must be one number or a list of 6 (x y z rx ry rz), got 3 values"),
-    ("file: pad.csv}", "file: pad.csv, buttons: {0: 'delta_pos:5'}}", "8: field `devices[0].buttons`: button 0: delta_pos must be <= 1 [m], got 5.0"),
-    ("file: pad.csv}", "file: pad.csv, buttons: {1: 'delta_or:7'}}", "8: field `devices[0].buttons`: button 1: delta_or must be <= π = 3.14159 [rad], got 7.0"),
-    ("file: pad.csv}", "file: pad.csv, buttons: {2: 'rate:attraction:1.5'}}",
-     "8: field `devices[0].buttons`: button 2: rate must be an integer >= 1 and <= 1000000 (a period in ticks), got 1.5"),
-    ("file: pad.csv}", "file: pad.csv, buttons: {3: 'pause:nobody'}}", "8: field `devices[0].buttons`: button 3: unknown agent 'nobody'; agents: repulsion, attraction"),
-    ("file: pad.csv}", "file: pad.csv, buttons: {0: 'delta_pos:nan'}}",
-     "8: field `devices[0].buttons`: button 0: bad value 'nan' in 'delta_pos:nan'; expected a finite number > 0 [m]"),
-])
+@pytest.mark.parametrize(
+    ("old", "new", "expected"),
+    [
+        ("rate: 3", "rate: 2000000", "6: field `agents[1].rate`: must be an integer <= 1000000 (a period in ticks), got 2000000"),
+        ("rate: 3", "rate: 3, max_restarts: -1", "6: field `agents[1].max_restarts`: must be an integer >= 0, got -1"),
+        ("gain: 0.5", "gain: .nan", "6: field `agents[1].params.gain`: must be a finite number, got nan"),
+        ("gain: 0.5", "gain: [1.0, -.inf]", "6: field `agents[1].params.gain[1]`: must be a finite number, got -inf"),
+        ("file: pad.csv}", "file: pad.csv, max_restarts: 5000}", "8: field `devices[0].max_restarts`: must be an integer <= 1000, got 5000"),
+        ("file: pad.csv}", "file: pad.csv, port: 0}", "8: field `devices[0].port`: must be a port >= 1, got 0"),
+        ("file: pad.csv}", "file: pad.csv, port: 70000}", "8: field `devices[0].port`: must be a port <= 65535, got 70000"),
+        ("file: pad.csv}", "file: pad.csv, shaping: {dead_zone: 1.0}}", "8: field `devices[0].shaping.dead_zone`: must be < 1, got 1.0"),
+        ("file: pad.csv}", "file: pad.csv, shaping: {full_scale: 0}}", "8: field `devices[0].shaping.full_scale`: must be > 0, got 0.0"),
+        ("file: pad.csv}", "file: pad.csv, shaping: {sensitivity: .inf}}", "8: field `devices[0].shaping.sensitivity`: must be a finite number, got inf"),
+        ("file: pad.csv}", "file: pad.csv, shaping: {sensitivity: [1, 1, 1]}}", "8: field `devices[0].shaping`: sensitivity must be one number or a list of 6 (x y z rx ry rz), got 3 values"),
+        ("file: pad.csv}", "file: pad.csv, buttons: {0: 'delta_pos:5'}}", "8: field `devices[0].buttons`: button 0: delta_pos must be <= 1 [m], got 5.0"),
+        ("file: pad.csv}", "file: pad.csv, buttons: {1: 'delta_or:7'}}", "8: field `devices[0].buttons`: button 1: delta_or must be <= π = 3.14159 [rad], got 7.0"),
+        ("file: pad.csv}", "file: pad.csv, buttons: {2: 'rate:attraction:1.5'}}", "8: field `devices[0].buttons`: button 2: rate must be an integer >= 1 and <= 1000000 (a period in ticks), got 1.5"),
+        ("file: pad.csv}", "file: pad.csv, buttons: {3: 'pause:nobody'}}", "8: field `devices[0].buttons`: button 3: unknown agent 'nobody'; agents: repulsion, attraction"),
+        ("file: pad.csv}", "file: pad.csv, buttons: {0: 'delta_pos:nan'}}", "8: field `devices[0].buttons`: button 0: bad value 'nan' in 'delta_pos:nan'; expected a finite number > 0 [m]"),
+    ],
+)
 def test_agent_and_device_numbers(folder: Path, old: str, new: str, expected: str) -> None:
     """An agent's and a device's numbers (rate, restarts, params, port, shaping, button values) are checked on load."""
     assert error_of(folder, LAUNCH.replace(old, new)) == expected
@@ -136,26 +140,35 @@ RESERVED = "reserved names: sim, recorder, launcher, view, player, panel, contro
 @pytest.mark.parametrize("name", ["sim", "recorder", "launcher", "view", "player", "panel", "control-cli", "cli", "operator-tools", "launcher-a", "router-b"])
 def test_reserved_names_are_refused(folder: Path, name: str) -> None:
     """A built-in process's name cannot name an agent or a device; the message lists the reserved names."""
-    assert error_of(folder, LAUNCH.replace("name: repulsion", f"name: {name}")) == (
-        f"5: field `agents[0].name`: {name!r} is reserved for a built-in process; {RESERVED}")
-    assert error_of(folder, LAUNCH.replace("name: pad", f"name: {name}")) == (
-        f"8: field `devices[0].name`: {name!r} is reserved for a built-in process; {RESERVED}")
+    assert error_of(folder, LAUNCH.replace("name: repulsion", f"name: {name}")) == (f"5: field `agents[0].name`: {name!r} is reserved for a built-in process; {RESERVED}")
+    assert error_of(folder, LAUNCH.replace("name: pad", f"name: {name}")) == (f"8: field `devices[0].name`: {name!r} is reserved for a built-in process; {RESERVED}")
 
 
-@pytest.mark.parametrize(("written", "shown"), [
-    ("a/b", "'a/b'"), ("'a*'", "'a*'"), ("$x", "'$x'"), ("a@b", "'a@b'"), ("a#b", "'a#b'"), ("'a?'", "'a?'"),
-    ("a b", "'a b'"), ('"a\\tb"', "'a\\tb'"), ("''", "''"), ("é", "'é'"),
-])
+@pytest.mark.parametrize(
+    ("written", "shown"),
+    [
+        ("a/b", "'a/b'"),
+        ("'a*'", "'a*'"),
+        ("$x", "'$x'"),
+        ("a@b", "'a@b'"),
+        ("a#b", "'a#b'"),
+        ("'a?'", "'a?'"),
+        ("a b", "'a b'"),
+        ('"a\\tb"', "'a\\tb'"),
+        ("''", "''"),
+        ("é", "'é'"),
+    ],
+)
 def test_names_are_one_key_segment(folder: Path, written: str, shown: str) -> None:
     """'/', '*', '$', '@', '#', '?', whitespace, an empty or a non-ASCII name are refused."""
-    assert error_of(folder, LAUNCH.replace("name: pad", f"name: {written}")) == (
-        f"8: field `devices[0].name`: must be letters, digits, '-' or '_', got {shown}")
+    assert error_of(folder, LAUNCH.replace("name: pad", f"name: {written}")) == (f"8: field `devices[0].name`: must be letters, digits, '-' or '_', got {shown}")
 
 
 def test_names_are_unique_across_agents_and_devices(folder: Path) -> None:
     """A device cannot take an agent's name, nor another device's."""
     assert error_of(folder, LAUNCH.replace("name: pad", "name: attraction")) == (
-        "8: field `devices[0].name`: device name 'attraction' is taken by agents[1]: agents and devices share one namespace on the bus")
+        "8: field `devices[0].name`: device name 'attraction' is taken by agents[1]: agents and devices share one namespace on the bus"
+    )
     two = LAUNCH + "  - {name: pad, kind: track, file: pad.csv}\n"
     assert error_of(folder, two) == "9: field `devices[1].name`: duplicate device name 'pad' (first at devices[0])"
 
@@ -165,15 +178,18 @@ def test_names_are_unique_across_agents_and_devices(folder: Path) -> None:
 FMU = "scene: scene.yaml\ntick_hz: 100\nfmus:\n  - {name: joint, file: joint.fmu, outputs: [angle], %s}\n"
 
 
-@pytest.mark.parametrize(("fields", "expected"), [
-    ("step_s: .nan", "4: field `fmus[0].step_s`: must be a finite number, got nan"),
-    ("step_s: -0.01", "4: field `fmus[0].step_s`: must be > 0, got -0.01"),
-    ("step_s: 1.0e-8", "4: field `fmus[0].step_s`: expected at most 100000 steps per tick, got 1000000 (1/100 s in steps of 1e-08 s)"),
-    ("timeout_s: .inf", "4: field `fmus[0].timeout_s`: must be a finite number, got inf"),
-    ("timeout_s: 0", "4: field `fmus[0].timeout_s`: must be > 0, got 0.0"),
-    ("timeout_s: 7200", "4: field `fmus[0].timeout_s`: must be <= 3600 [s], got 7200.0"),
-    ("parameters: {k: .nan}", "4: field `fmus[0].parameters.k`: must be a finite number, got nan"),
-])
+@pytest.mark.parametrize(
+    ("fields", "expected"),
+    [
+        ("step_s: .nan", "4: field `fmus[0].step_s`: must be a finite number, got nan"),
+        ("step_s: -0.01", "4: field `fmus[0].step_s`: must be > 0, got -0.01"),
+        ("step_s: 1.0e-8", "4: field `fmus[0].step_s`: expected at most 100000 steps per tick, got 1000000 (1/100 s in steps of 1e-08 s)"),
+        ("timeout_s: .inf", "4: field `fmus[0].timeout_s`: must be a finite number, got inf"),
+        ("timeout_s: 0", "4: field `fmus[0].timeout_s`: must be > 0, got 0.0"),
+        ("timeout_s: 7200", "4: field `fmus[0].timeout_s`: must be <= 3600 [s], got 7200.0"),
+        ("parameters: {k: .nan}", "4: field `fmus[0].parameters.k`: must be a finite number, got nan"),
+    ],
+)
 def test_fmu_numbers(folder: Path, fields: str, expected: str) -> None:
     """An FMU's step, timeout and parameters are finite and in range."""
     assert error_of(folder, FMU % fields) == expected
@@ -192,17 +208,19 @@ physics:
 """
 
 
-@pytest.mark.parametrize(("section", "expected"), [
-    ("dt_s: 1.0e-9", "9: field `physics.dt_s`: expected at most 100000 steps per tick, got 1e+07 (1/100 s in steps of 1e-09 s)"),
-    ("scale: .nan", "9: field `physics.scale`: must be a finite number, got nan"),
-    ("posture: {right_elbow_Z: .inf}", "9: field `physics.posture.right_elbow_Z`: must be a finite number, got inf"),
-    ("tools: [{name: t, hand: right_hand, length_m: 1.0e+400}]", "9: field `physics.tools[0].length_m`: must be a finite number, got inf"),
-    ("guides: [{name: g, kind: prismatic, frame: right_hand, axis: [0, 0, 0]}]", "9: field `physics.guides[0].axis`: expected a direction (not the zero vector), got [0.0, 0.0, 0.0]"),
-    ("guides: [{name: g, kind: orientation, frame: right_hand, spot: [0, 0, 1], stiffness: -1}]",
-     "9: field `physics.guides[0].stiffness`: expected finite numbers >= 0, got -1.0"),
-    ("contacts: {margin_m: .inf}", "9: field `physics.contacts.margin_m`: must be a finite number, got inf"),
-    ("feasibility: {tolerance_deg: .nan}", "9: field `physics.feasibility.tolerance_deg`: must be a finite number, got nan"),
-])
+@pytest.mark.parametrize(
+    ("section", "expected"),
+    [
+        ("dt_s: 1.0e-9", "9: field `physics.dt_s`: expected at most 100000 steps per tick, got 1e+07 (1/100 s in steps of 1e-09 s)"),
+        ("scale: .nan", "9: field `physics.scale`: must be a finite number, got nan"),
+        ("posture: {right_elbow_Z: .inf}", "9: field `physics.posture.right_elbow_Z`: must be a finite number, got inf"),
+        ("tools: [{name: t, hand: right_hand, length_m: 1.0e+400}]", "9: field `physics.tools[0].length_m`: must be a finite number, got inf"),
+        ("guides: [{name: g, kind: prismatic, frame: right_hand, axis: [0, 0, 0]}]", "9: field `physics.guides[0].axis`: expected a direction (not the zero vector), got [0.0, 0.0, 0.0]"),
+        ("guides: [{name: g, kind: orientation, frame: right_hand, spot: [0, 0, 1], stiffness: -1}]", "9: field `physics.guides[0].stiffness`: expected finite numbers >= 0, got -1.0"),
+        ("contacts: {margin_m: .inf}", "9: field `physics.contacts.margin_m`: must be a finite number, got inf"),
+        ("feasibility: {tolerance_deg: .nan}", "9: field `physics.feasibility.tolerance_deg`: must be a finite number, got nan"),
+    ],
+)
 def test_physics_numbers(folder: Path, section: str, expected: str) -> None:
     """The physics section's numbers are finite (tolerance_deg may be .inf: position only)."""
     assert error_of(folder, PHYSICS % section) == expected
@@ -238,14 +256,17 @@ def state() -> m.ControlState:
     return m.ControlState(tick=0, delta_pos=0.01, delta_or=0.02, agents={"a": m.AgentControl(rate=1)})
 
 
-@pytest.mark.parametrize(("fields", "refusal"), [
-    ({"delta_pos": 1e308, "delta_or": 1e308}, "delta_pos must be <= 1 [m], got 1e+308"),
-    ({"delta_pos": 1.0000001}, "delta_pos must be <= 1 [m], got 1.0000001"),
-    ({"delta_or": 4.0}, "delta_or must be <= π = 3.14159 [rad], got 4.0"),
-    ({"agent": "a", "rate": 10**7}, "rate must be an integer <= 1000000 (a period in ticks), got 10000000"),
-    ({"agent": "a", "rate": 2.5}, "rate must be an integer >= 1 and <= 1000000 (a period in ticks), got 2.5"),
-    ({"agent": "zed", "paused": True}, "unknown agent 'zed'; agents: a"),
-])
+@pytest.mark.parametrize(
+    ("fields", "refusal"),
+    [
+        ({"delta_pos": 1e308, "delta_or": 1e308}, "delta_pos must be <= 1 [m], got 1e+308"),
+        ({"delta_pos": 1.0000001}, "delta_pos must be <= 1 [m], got 1.0000001"),
+        ({"delta_or": 4.0}, "delta_or must be <= π = 3.14159 [rad], got 4.0"),
+        ({"agent": "a", "rate": 10**7}, "rate must be an integer <= 1000000 (a period in ticks), got 10000000"),
+        ({"agent": "a", "rate": 2.5}, "rate must be an integer >= 1 and <= 1000000 (a period in ticks), got 2.5"),
+        ({"agent": "zed", "paused": True}, "unknown agent 'zed'; agents: a"),
+    ],
+)
 def test_control_requests_out_of_range_are_refused(fields: dict, refusal: str) -> None:
     """Δ beyond the launch file's range, a rate past its bound or not an integer, an unknown agent: refused, state kept."""
     before = state()
@@ -263,26 +284,25 @@ def test_control_requests_at_the_bounds_are_applied() -> None:
 # --- the command line --------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize(("argv", "line"), [
-    (["launch", "x.yaml", "--max-ticks", "-1"], "ardoise launch: error: argument --max-ticks: expected an integer >= 1 and <= 1000000000000, got '-1'"),
-    (["run", "trap", "--max-ticks", "0"], "ardoise run: error: argument --max-ticks: expected an integer >= 1 and <= 1000000000000, got '0'"),
-    (["run", "trap", "--max-ticks", "1e3"], "ardoise run: error: argument --max-ticks: expected an integer >= 1 and <= 1000000000000, got '1e3'"),
-    (["run", "trap", "--seed", "-1"], "ardoise run: error: argument --seed: expected an integer >= 0, got -1"),
-    (["run", "trap", "--seed", "x"], "ardoise run: error: argument --seed: expected an integer >= 0, got 'x'"),
-    (["control", "--run", "r", "--connect", "c", "--delta-pos", "1e308"],
-     "ardoise control: error: argument --delta-pos: expected a finite number > 0 and <= 1 [m], got '1e308'"),
-    (["control", "--run", "r", "--connect", "c", "--delta-or", "nan"],
-     "ardoise control: error: argument --delta-or: expected a finite number > 0 and <= π = 3.14159 [rad], got 'nan'"),
-    (["control", "--run", "r", "--connect", "c", "--agent", "a", "--rate", "0"],
-     "ardoise control: error: argument --rate: expected an integer >= 1 and <= 1000000 (a period in ticks), got '0'"),
-    (["replay", "f.mcap", "--play", "--speed", "inf"],
-     "ardoise replay: error: argument --speed: expected a finite number >= 0 and <= 1000000 (0: as fast as possible), got 'inf'"),
-    (["replay", "f.mcap", "--verify", "--times", "0"], "ardoise replay: error: argument --times: expected an integer >= 1 and <= 10000, got '0'"),
-    (["report", "f.mcap", "--fov", "-5"], "ardoise report: error: argument --fov: expected a finite number > 0 and <= 180 [deg], got '-5'"),
-    (["certs", "l.yaml", "--days", "0"], "ardoise certs: error: argument --days: expected an integer >= 1 and <= 36500, got '0'"),
-    (["view", "--hz", "-1"], "ardoise view: error: argument --hz: expected a finite number >= 0 and <= 10000 (0: every update), got '-1'"),
-    (["view", "--port", "99999"], "ardoise view: error: argument --port: expected an integer >= 1 and <= 65535, got '99999'"),
-])
+@pytest.mark.parametrize(
+    ("argv", "line"),
+    [
+        (["launch", "x.yaml", "--max-ticks", "-1"], "ardoise launch: error: argument --max-ticks: expected an integer >= 1 and <= 1000000000000, got '-1'"),
+        (["run", "trap", "--max-ticks", "0"], "ardoise run: error: argument --max-ticks: expected an integer >= 1 and <= 1000000000000, got '0'"),
+        (["run", "trap", "--max-ticks", "1e3"], "ardoise run: error: argument --max-ticks: expected an integer >= 1 and <= 1000000000000, got '1e3'"),
+        (["run", "trap", "--seed", "-1"], "ardoise run: error: argument --seed: expected an integer >= 0, got -1"),
+        (["run", "trap", "--seed", "x"], "ardoise run: error: argument --seed: expected an integer >= 0, got 'x'"),
+        (["control", "--run", "r", "--connect", "c", "--delta-pos", "1e308"], "ardoise control: error: argument --delta-pos: expected a finite number > 0 and <= 1 [m], got '1e308'"),
+        (["control", "--run", "r", "--connect", "c", "--delta-or", "nan"], "ardoise control: error: argument --delta-or: expected a finite number > 0 and <= π = 3.14159 [rad], got 'nan'"),
+        (["control", "--run", "r", "--connect", "c", "--agent", "a", "--rate", "0"], "ardoise control: error: argument --rate: expected an integer >= 1 and <= 1000000 (a period in ticks), got '0'"),
+        (["replay", "f.mcap", "--play", "--speed", "inf"], "ardoise replay: error: argument --speed: expected a finite number >= 0 and <= 1000000 (0: as fast as possible), got 'inf'"),
+        (["replay", "f.mcap", "--verify", "--times", "0"], "ardoise replay: error: argument --times: expected an integer >= 1 and <= 10000, got '0'"),
+        (["report", "f.mcap", "--fov", "-5"], "ardoise report: error: argument --fov: expected a finite number > 0 and <= 180 [deg], got '-5'"),
+        (["certs", "l.yaml", "--days", "0"], "ardoise certs: error: argument --days: expected an integer >= 1 and <= 36500, got '0'"),
+        (["view", "--hz", "-1"], "ardoise view: error: argument --hz: expected a finite number >= 0 and <= 10000 (0: every update), got '-1'"),
+        (["view", "--port", "99999"], "ardoise view: error: argument --port: expected an integer >= 1 and <= 65535, got '99999'"),
+    ],
+)
 def test_numeric_flags_are_refused_on_one_line(argv: list[str], line: str, capsys: pytest.CaptureFixture[str]) -> None:
     """A numeric flag out of range exits 2 with one error line saying what was expected and what arrived."""
     from ardoise.cli import build_parser
@@ -391,8 +411,14 @@ devices:
     port: %devices[0].port%
     shaping: {dead_zone: %devices[0].shaping.dead_zone%, full_scale: %devices[0].shaping.full_scale%}
 """
-DEFAULTS = {"agents[0].rate": "1", "agents[0].max_restarts": "3", "agents[0].params.gain": "1.0", "devices[0].port": "1511",
-            "devices[0].shaping.dead_zone": "0.05", "devices[0].shaping.full_scale": "350.0"}
+DEFAULTS = {
+    "agents[0].rate": "1",
+    "agents[0].max_restarts": "3",
+    "agents[0].params.gain": "1.0",
+    "devices[0].port": "1511",
+    "devices[0].shaping.dead_zone": "0.05",
+    "devices[0].shaping.full_scale": "350.0",
+}
 
 
 def value_of(spec: launch.LaunchSpec, field: str) -> object:

@@ -16,17 +16,17 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from ardoise.spec import launch as launchfile
-from ardoise.launch.load import load as load_launch
 from ardoise.bus import messages as m
-from ardoise.sim.tick import apply_request
 from ardoise.devices.gestures import bvh_text, clapping, drilling
 from ardoise.devices.shaping import Action, parse_action
 from ardoise.devices.sources import button_actions
 from ardoise.errors import SpecError
-from ardoise.sim.physics.constraints import Box
-from ardoise.sim.model.humanoid import Capsule, build_humanoid, segment_distance
+from ardoise.launch.load import load as load_launch
 from ardoise.sim.geometry.skin_contacts import obstacle_distance, outward_normal, signed_distances, sphere_chain
+from ardoise.sim.model.humanoid import Capsule, build_humanoid, segment_distance
+from ardoise.sim.physics.constraints import Box
+from ardoise.sim.tick import apply_request
+from ardoise.spec import launch as launchfile
 
 SCENARIOS = Path(__file__).resolve().parents[4] / "scenarios"
 SCENE = """
@@ -67,16 +67,19 @@ def test_a_valid_physics_section_loads(tmp_path: Path) -> None:
     assert launchfile.from_json(launchfile.to_json(launch)) == launch  # what the child processes read
 
 
-@pytest.mark.parametrize(("change", "message"), [
-    (("{frame: right_hand, point: right_hand}", "{frame: right_paw, point: right_hand}"), r"launch.yaml:9: field `physics.control_points\[0\].frame`: no frame 'right_paw' on humanoid"),
-    (("tick_hz: 100", "tick_hz: 300"), r"launch.yaml:6: field `physics`: .*|launch.yaml:\d+: field `physics.dt_s`: the tick period 1/300 s must be a whole number of steps"),
-    (("axis: [1, 0, 0]}", "spot: [1, 0, 0]}"), r"launch.yaml:12: field `physics.guides\[0\].axis`: a prismatic guide needs its axis"),
-    (("kind: bvh", "kind: track"), r"field `physics.device`: device 'mocap' is a track: expected a motion-capture device"),
-    (("  device: mocap\n", "  device: mocap\n  posture: {right_elbow_Z: 200}\n"), r"field `physics.posture`: posture of right_elbow_Z: 200.0° is outside its limits \[0.0°, 150.0°\]"),
-    (("    - {frame: pelvis}", "    - {frame: pelvis}\n    - {frame: pelvis}"), r"field `physics.control_points\[2\].frame`: duplicate control point 'pelvis'"),
-    (("  device: mocap\n", "  device: mocap\n  order: 3\n"), r"field `physics.order`: expected 1 .* or 2"),
-    (("  device: mocap\n", "  device: mocap\n  contacts: {obstacles: [table]}\n"), r"field `physics.contacts.obstacles`: no scene body 'table'"),
-])
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        (("{frame: right_hand, point: right_hand}", "{frame: right_paw, point: right_hand}"), r"launch.yaml:9: field `physics.control_points\[0\].frame`: no frame 'right_paw' on humanoid"),
+        (("tick_hz: 100", "tick_hz: 300"), r"launch.yaml:6: field `physics`: .*|launch.yaml:\d+: field `physics.dt_s`: the tick period 1/300 s must be a whole number of steps"),
+        (("axis: [1, 0, 0]}", "spot: [1, 0, 0]}"), r"launch.yaml:12: field `physics.guides\[0\].axis`: a prismatic guide needs its axis"),
+        (("kind: bvh", "kind: track"), r"field `physics.device`: device 'mocap' is a track: expected a motion-capture device"),
+        (("  device: mocap\n", "  device: mocap\n  posture: {right_elbow_Z: 200}\n"), r"field `physics.posture`: posture of right_elbow_Z: 200.0° is outside its limits \[0.0°, 150.0°\]"),
+        (("    - {frame: pelvis}", "    - {frame: pelvis}\n    - {frame: pelvis}"), r"field `physics.control_points\[2\].frame`: duplicate control point 'pelvis'"),
+        (("  device: mocap\n", "  device: mocap\n  order: 3\n"), r"field `physics.order`: expected 1 .* or 2"),
+        (("  device: mocap\n", "  device: mocap\n  contacts: {obstacles: [table]}\n"), r"field `physics.contacts.obstacles`: no scene body 'table'"),
+    ],
+)
 def test_a_bad_physics_section_names_the_field_and_the_line(tmp_path: Path, change: tuple[str, str], message: str) -> None:
     path = write(tmp_path, LAUNCH.replace(*change))
     with pytest.raises(SpecError, match=message):
@@ -99,11 +102,14 @@ def test_a_control_request_switches_a_guide_at_a_tick_boundary() -> None:
     assert refused == "" and state.guides == {"drill": True} and state.tick == 7
 
 
-@pytest.mark.parametrize(("fields", "reason"), [
-    ({"guide": "lamp", "guide_on": True}, "unknown guide 'lamp'; guides: drill"),
-    ({"guide": "drill"}, "guide 'drill': say guide_on true (on) or false (off)"),
-    ({"guide_on": True}, "guide_on needs a guide"),
-])
+@pytest.mark.parametrize(
+    ("fields", "reason"),
+    [
+        ({"guide": "lamp", "guide_on": True}, "unknown guide 'lamp'; guides: drill"),
+        ({"guide": "drill"}, "guide 'drill': say guide_on true (on) or false (off)"),
+        ({"guide_on": True}, "guide_on needs a guide"),
+    ],
+)
 def test_a_bad_guide_request_is_refused_with_the_reason(fields: dict, reason: str) -> None:
     state, refused = apply_request(control(drill=False), m.ControlRequest(tick=0, sender="cli", **fields), 1)
     assert refused == reason and state.guides == {"drill": False}
@@ -135,7 +141,7 @@ def test_the_drilling_gesture_wobbles_within_five_degrees() -> None:
     """The operator's noise: the hand's rotation stays within ±5°, and really uses the range."""
     g = drilling(seed=5)
     angles = np.degrees([np.linalg.norm(pin.log3(R)) for R in g.rotations[:, 1]])
-    print(f"\ngesture: hand wobble up to {angles.max():.2f}°, RMS {np.sqrt(np.mean(angles ** 2)):.2f}°")
+    print(f"\ngesture: hand wobble up to {angles.max():.2f}°, RMS {np.sqrt(np.mean(angles**2)):.2f}°")
     assert angles.max() <= 5.0 + 1e-9 and angles.max() > 3.0
 
 

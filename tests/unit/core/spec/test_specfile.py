@@ -8,8 +8,8 @@ from pathlib import Path
 import msgspec
 import pytest
 
-from ardoise.spec import loader as specfile
 from ardoise.errors import SpecError
+from ardoise.spec import loader as specfile
 
 
 class Item(msgspec.Struct, frozen=True, forbid_unknown_fields=True):

@@ -19,8 +19,8 @@ import pytest
 
 from ardoise.bus import codec, keys
 from ardoise.bus import messages as m
-from ardoise.sim.fmu.slave import FmuError, Slave, describe, mapping_problems
 from ardoise.sim.fmu.plant import FmuFailure, Plant, substeps_of
+from ardoise.sim.fmu.slave import FmuError, Slave, describe, mapping_problems
 
 DT = 0.01
 

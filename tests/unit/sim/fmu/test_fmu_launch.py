@@ -8,9 +8,9 @@ from pathlib import Path
 
 import pytest
 
-from ardoise.spec import launch as launchfile
-from ardoise.launch.load import load as load_launch
 from ardoise.errors import SpecError
+from ardoise.launch.load import load as load_launch
+from ardoise.spec import launch as launchfile
 
 SCENE = """
 name: box
@@ -39,12 +39,16 @@ def error_of(path: Path) -> str:
 
 def test_a_valid_entry_loads_with_its_file_made_absolute(tmp_path: Path, test_fmus: dict[str, Path]) -> None:
     """A correct entry loads; its file is absolute, its defaults filled in, and it survives the launch JSON."""
-    path = write(tmp_path, """\
+    path = write(
+        tmp_path,
+        """\
         file: joint.fmu
         inputs: {torque: "input/knob.sample.translation[0]"}
         outputs: [angle, velocity]
         parameters: {damping: 1, inertia: 0.2, substeps: 2}
-        """, test_fmus["fmi2"])
+        """,
+        test_fmus["fmi2"],
+    )
     launch = load_launch(path)
     (f,) = launch.spec.fmus
     assert f.file == str(tmp_path / "joint.fmu") and f.step_s is None and f.timeout_s == 10.0
@@ -54,12 +58,16 @@ def test_a_valid_entry_loads_with_its_file_made_absolute(tmp_path: Path, test_fm
 
 def test_unknown_input_names_the_line_and_lists_the_variables(tmp_path: Path, test_fmus: dict[str, Path]) -> None:
     """An FMU input that does not exist: the file, the line of the entry, the field, the FMU's variables."""
-    path = write(tmp_path, """\
+    path = write(
+        tmp_path,
+        """\
         file: joint.fmu
         inputs:
           torq: "input/knob.sample.translation[0]"
         outputs: [angle]
-        """, test_fmus["fmi2"])
+        """,
+        test_fmus["fmi2"],
+    )
     assert error_of(path) == (
         f"{path}:7: field `fmus[0].inputs.torq`: unknown input 'torq' of joint.fmu (model 'damped_joint'); "
         "its variables: inputs: torque; outputs: angle, velocity; parameters: inertia, damping, fail_at, crash_at, substeps"

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from ardoise.bus import messages as m
-from ardoise.sim.model.models import build
 from ardoise.sim.geometry.skin import SkinCollision
+from ardoise.sim.model.models import build
 
 MODEL = build("manikin_bottle")
 
@@ -82,6 +82,8 @@ def test_a_moving_obstacle_is_where_the_poses_say() -> None:
     near_pose = m.Pose((0.0, 0.32, 0.5))  # rolled up against its left side
     skin.set_poses({"trolley": near_pose})
     assert far > 1.0 and skin.signed_distance(q) < 0.03
-    snap = Snapshot(2, {keys.SCENE: sc, keys.POSES: m.Poses(tick=2, poses={"trolley": near_pose}), keys.JOINTS: m.Joints(tick=2, positions={"manikin": q.tolist()}), keys.CONTROL: control(2)}, control(2))
+    snap = Snapshot(
+        2, {keys.SCENE: sc, keys.POSES: m.Poses(tick=2, poses={"trolley": near_pose}), keys.JOINTS: m.Joints(tick=2, positions={"manikin": q.tolist()}), keys.CONTROL: control(2)}, control(2)
+    )
     push = Repulsion(margin_m=0.05).step(snap)[keys.LEADER_MOTION]
     assert push.translation[1] < 0 and abs(push.translation[1]) > abs(push.translation[0])  # away from the trolley, to the right

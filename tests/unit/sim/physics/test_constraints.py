@@ -88,8 +88,7 @@ def test_hand_pushed_onto_the_table_never_penetrates() -> None:
         penetration = max(penetration, -TABLE.signed_distance(p)[0])
         heights.append(p[2])
         forces.extend(result.contact_forces)
-    print(f"\ntable: max penetration {penetration * 1e3:.3f} mm, lowest hand height {min(heights):.5f} m "
-          f"(table top -1.2 m), final contact force {forces[-1]:.2f} N, hand at x = {p[0]:.4f} m")
+    print(f"\ntable: max penetration {penetration * 1e3:.3f} mm, lowest hand height {min(heights):.5f} m (table top -1.2 m), final contact force {forces[-1]:.2f} N, hand at x = {p[0]:.4f} m")
     assert penetration < 1e-3
     assert abs(heights[-1] + 1.2) < 1e-4 and abs(p[0] - 0.5) < 1e-3  # it rests on the table and slid to the target x
     assert forces[-1] == pytest.approx(40.0, rel=1e-3)  # K_z · 0.4 m: the table carries the spring
@@ -183,5 +182,4 @@ def test_timing_of_one_full_step_with_two_contacts() -> None:
             times.append(time.perf_counter() - start)
     assert len(contacts) == 2 and np.all(result.contact_forces > 1.0)  # both contacts active: the QP is solved
     t = np.array(times) * 1e6
-    print(f"\nfull step (nq={model.nq}, 3 control points, 2 active contacts, {result.iterations} QP iterations): "
-          f"median {np.median(t):.0f} µs, p90 {np.percentile(t, 90):.0f} µs (target ≤ 1000 µs)")
+    print(f"\nfull step (nq={model.nq}, 3 control points, 2 active contacts, {result.iterations} QP iterations): median {np.median(t):.0f} µs, p90 {np.percentile(t, 90):.0f} µs (target ≤ 1000 µs)")

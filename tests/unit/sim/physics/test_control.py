@@ -64,8 +64,7 @@ def test_feasible_hand_target_converges_below_a_millimetre() -> None:
             first = step
         q = pin.integrate(MODEL, q, v * DT)
     _, (err, _) = tc.velocity(q, target)
-    print(f"\nhand tracking: {err.position_error_m * 1e3:.4f} mm, {err.orientation_error_rad * 1e3:.4f} mrad "
-          f"after 300 steps of {DT} s (below 1 mm from step {first})")
+    print(f"\nhand tracking: {err.position_error_m * 1e3:.4f} mm, {err.orientation_error_rad * 1e3:.4f} mrad after 300 steps of {DT} s (below 1 mm from step {first})")
     assert err.position_error_m < 1e-3 and err.orientation_error_rad < 1e-3
 
 

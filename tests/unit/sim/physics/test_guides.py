@@ -89,8 +89,7 @@ def test_prismatic_guide_keeps_the_drill_on_its_axis_under_noisy_targets() -> No
     """With ±5° noise on the hand targets the guided drill's axis error is a fraction of the free one's, and it still slides."""
     free, free_lag = drill_run(guided=False)
     on, on_lag = drill_run(guided=True)
-    print(f"\ndrill axis RMS angle: guide off {math.degrees(free):.3f}°, guide on {math.degrees(on):.3f}° "
-          f"(axial RMS lag {free_lag * 1e3:.2f} mm off, {on_lag * 1e3:.2f} mm on)")
+    print(f"\ndrill axis RMS angle: guide off {math.degrees(free):.3f}°, guide on {math.degrees(on):.3f}° (axial RMS lag {free_lag * 1e3:.2f} mm off, {on_lag * 1e3:.2f} mm on)")
     assert on < 0.2 * free
     assert on_lag < 0.02  # the free direction is left to the operator
 
@@ -128,9 +127,7 @@ def test_guide_wrench_is_minus_the_gradient_of_its_stored_energy(port: str) -> N
     q = pin.integrate(MODEL, working_posture(), rng.uniform(-0.2, 0.2, MODEL.nv))
     M = pose(q, DRILL)
     ports = {
-        "prismatic, fixed orientation": PrismaticGuide(
-            DRILL, M.translation + [0.1, 0.2, -0.1], X, pin.exp3(np.array([0.3, -0.2, 0.4])) @ M.rotation
-        ),
+        "prismatic, fixed orientation": PrismaticGuide(DRILL, M.translation + [0.1, 0.2, -0.1], X, pin.exp3(np.array([0.3, -0.2, 0.4])) @ M.rotation),
         "prismatic, roll free": PrismaticGuide(DRILL, M.translation + [0.1, 0.2, -0.1], X, tool_axis=[0.3, 0.2, 0.9]),
         "orientation guide": OrientationGuide(DRILL, spot=M.translation + [1.0, 0.3, -0.4], lamp_axis=[0.2, -0.5, 0.8]),
     }
@@ -141,6 +138,7 @@ def test_guide_wrench_is_minus_the_gradient_of_its_stored_energy(port: str) -> N
         def term(x: np.ndarray) -> PortTerm:
             return tc.solve(x, target).terms[0]
     else:
+
         def term(x: np.ndarray) -> PortTerm:
             return term_at(ports[port], x)
 
@@ -187,8 +185,7 @@ def passivity_run(extra: tuple = ()) -> EnergyLedger:
         t, w = i * DT, 2.0 * math.pi * 0.5  # [s], [rad/s]
         c = np.array([0.1 * math.sin(w * t), 0.0, -0.1 * (1.0 - math.cos(w * t))])  # a circle, dipping to the table
         dc = np.array([0.1 * w * math.cos(w * t), 0.0, -0.1 * w * math.sin(w * t)])
-        targets = {DRILL: Target(M0.translation + c, M0.rotation, np.r_[dc, 0.0, 0.0, 0.0]),
-                   LAMP: Target(L0.translation - c, None, np.r_[-dc, 0.0, 0.0, 0.0])}
+        targets = {DRILL: Target(M0.translation + c, M0.rotation, np.r_[dc, 0.0, 0.0, 0.0]), LAMP: Target(L0.translation - c, None, np.r_[-dc, 0.0, 0.0, 0.0])}
         s = tc.solve(q, targets, guides)
         contacts = solver.find_contacts(q, [ContactPoint(DRILL)], [table])
         result = solver.solve(q, s.velocity, s.metric, contacts, result)
@@ -200,8 +197,10 @@ def passivity_run(extra: tuple = ()) -> EnergyLedger:
 def test_energy_ledger_shows_the_guided_manikin_is_passive() -> None:
     """Over a run with moving targets, guides and a contact, stored − stored₀ ≤ supplied at every step."""
     r = passivity_run().report(tolerance_j=1e-9)
-    print(f"\nenergy: supplied {r.supplied_j:.4f} J, stored change {r.stored_change_j:+.4f} J, dissipated {r.dissipated_j:.4f} J, "
-          f"worst stored − supplied {r.worst_excess_j:+.3e} J, integrator error {r.energy_created_j:+.5f} J")
+    print(
+        f"\nenergy: supplied {r.supplied_j:.4f} J, stored change {r.stored_change_j:+.4f} J, dissipated {r.dissipated_j:.4f} J, "
+        f"worst stored − supplied {r.worst_excess_j:+.3e} J, integrator error {r.energy_created_j:+.5f} J"
+    )
     assert r.passive and r.balanced  # the balance closes up to the Euler step's error
 
 
@@ -220,7 +219,6 @@ def test_energy_ledger_catches_a_port_that_creates_energy() -> None:
     """A non-conservative port stores nothing, so stored ≤ supplied still holds, but the balance shows the energy it creates."""
     passive = passivity_run().report()
     curl = passivity_run((CurlPort(),)).report()
-    print(f"\nenergy created: passive ports {passive.energy_created_j:+.4f} J of {passive.dissipated_j:.3f} J dissipated, "
-          f"with a curl port {curl.energy_created_j:+.4f} J of {curl.dissipated_j:.3f} J")
+    print(f"\nenergy created: passive ports {passive.energy_created_j:+.4f} J of {passive.dissipated_j:.3f} J dissipated, with a curl port {curl.energy_created_j:+.4f} J of {curl.dissipated_j:.3f} J")
     assert curl.passive and not curl.balanced
     assert curl.energy_created_j > 10.0 * abs(passive.energy_created_j)

@@ -59,8 +59,7 @@ def test_lcp_solver_matches_proxsuite_on_the_humanoid() -> None:
     rng = np.random.default_rng(3)
     H = np.diag(np.r_[np.full(6, 100.0), np.ones(model.nv - 6)])
     vd = rng.normal(scale=0.5, size=model.nv)
-    contacts = [Contact("rarm_effector_body", np.zeros(3), [0.0, 0.0, 1.0], 0.0005),
-                Contact("larm_effector_body", np.zeros(3), [0.0, 0.0, 1.0], 0.0002)]
+    contacts = [Contact("rarm_effector_body", np.zeros(3), [0.0, 0.0, 1.0], 0.0005), Contact("larm_effector_body", np.zeros(3), [0.0, 0.0, 1.0], 0.0002)]
     for j in range(2, model.njoints):  # narrow limits, so that some bind
         i = model.joints[j].idx_q
         model.lowerPositionLimit[i], model.upperPositionLimit[i] = -0.001, 0.001

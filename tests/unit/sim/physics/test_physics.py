@@ -61,8 +61,9 @@ def test_an_unreachable_target_raises_a_feasibility_warning_with_the_point_the_e
     run = drive(w, 120, reach(1.5, 0.0, 0.0, ramp=1))
     first = next(i for i, (_s, f) in enumerate(run) if f.warnings)
     warning = run[-1][1].warnings[0]
-    print(f"\nfeasibility: first warning at tick {first + 1}: {warning.point} ({warning.frame}) {warning.position_error_m:.3f} m off "
-          f"for {warning.exceeded_for_s:.2f} s since tick {warning.since_tick}")
+    print(
+        f"\nfeasibility: first warning at tick {first + 1}: {warning.point} ({warning.frame}) {warning.position_error_m:.3f} m off for {warning.exceeded_for_s:.2f} s since tick {warning.since_tick}"
+    )
     assert warning.point == "right_hand" and warning.position_error_m > 0.5
     assert 50 <= first + 1 <= 56  # 0.5 s of 10 ms ticks after the error appeared
     assert not {"left_foot", "right_foot"} & {w.point for w in run[-1][1].warnings}  # the feet still follow (the hand drags the pelvis)
@@ -75,8 +76,7 @@ def test_joint_limits_are_never_violated_while_the_target_pulls_past_them() -> N
     run = drive(w, 150, reach(-1.2, -0.6, 0.8, ramp=20))
     limited = sum(bool(s.active_limits) for s, _f in run)
     violations = sum(s.limit_violations for s, _f in run)
-    print(f"\njoint limits: a limit active in {limited}/150 ticks ({', '.join(run[-1][0].active_limits)}), {violations} violations, "
-          f"{w.limit_violations} over every step")
+    print(f"\njoint limits: a limit active in {limited}/150 ticks ({', '.join(run[-1][0].active_limits)}), {violations} violations, {w.limit_violations} over every step")
     assert limited > 50 and violations == 0 and w.limit_violations == 0
 
 
@@ -89,8 +89,7 @@ def test_the_hand_pushed_through_a_table_never_penetrates_it() -> None:
     lowest = min(s.obstacle_distance_m["table"] for s, _f in run)
     z = run[-1][0].points[0].pose.position[2]
     force = run[-1][0].contact_force_n
-    print(f"\ntable: max penetration {pen * 1e3:.5f} mm, skin's lowest distance to the top {lowest * 1e3:+.5f} mm, "
-          f"hand (wrist) at {z:.4f} m over a 0.900 m top, contact force {force:.1f} N")
+    print(f"\ntable: max penetration {pen * 1e3:.5f} mm, skin's lowest distance to the top {lowest * 1e3:+.5f} mm, hand (wrist) at {z:.4f} m over a 0.900 m top, contact force {force:.1f} N")
     assert pen <= 1e-3 and w.max_penetration_m <= 1e-3
     assert z < 0.96  # it rests on the table (the hand capsule's radius is 4.5 cm)
 
@@ -108,8 +107,10 @@ def test_the_hands_pressed_through_each_other_never_enter_each_other() -> None:
     d = min(s.self_distance_m for s, _f in run)
     contacts = max(s.self_contacts for s, _f in run)
     gap = run[-1][0].points[0].pose.position[1] - run[-1][0].points[1].pose.position[1]
-    print(f"\nself-collision: smallest distance between pairs {d * 1e3:+.5f} mm, up to {contacts} self-contacts, "
-          f"hands {abs(gap) * 1e3:.1f} mm apart (centre to centre), warnings {[x.point for x in run[-1][1].warnings]}")
+    print(
+        f"\nself-collision: smallest distance between pairs {d * 1e3:+.5f} mm, up to {contacts} self-contacts, "
+        f"hands {abs(gap) * 1e3:.1f} mm apart (centre to centre), warnings {[x.point for x in run[-1][1].warnings]}"
+    )
     assert d >= -1e-3 and w.max_penetration_m <= 1e-3 and contacts >= 1
     assert {x.point for x in run[-1][1].warnings} == {"right_hand", "left_hand"}
 
@@ -129,8 +130,10 @@ def test_the_guided_drill_stays_on_the_hole_axis_far_better_than_the_free_one(dr
     on, off = rms_deg(_axis(drills["on"])[50:]), rms_deg(_axis(drills["off"])[50:])
     lamp = rms_deg(np.array([next(g.axis_error_rad for g in s.guides if g.name == "lamp_spot") for s, _f in drills["on"]])[50:])
     push = drills["on"][-1][0].tools["drill"].position[0] - drills["on"][0][0].tools["drill"].position[0]
-    print(f"\ndrill axis RMS: guide off {off:.3f}°, guide on {on:.3f}° (target ≤ 0.5° with ±5° hand noise); "
-          f"lamp off the spot {lamp:.3f}° RMS; the drill still advanced {push * 1e3:.1f} mm along the axis")
+    print(
+        f"\ndrill axis RMS: guide off {off:.3f}°, guide on {on:.3f}° (target ≤ 0.5° with ±5° hand noise); "
+        f"lamp off the spot {lamp:.3f}° RMS; the drill still advanced {push * 1e3:.1f} mm along the axis"
+    )
     assert on <= 0.5 and on < 0.2 * off
     assert push > 0.08  # the guide leaves the push along the axis to the operator
 
@@ -138,8 +141,7 @@ def test_the_guided_drill_stays_on_the_hole_axis_far_better_than_the_free_one(dr
 def test_the_passivity_check_holds_over_the_guided_run(drills: dict[str, list]) -> None:
     """stored − stored₀ ≤ supplied at every step (the ledger's worst excess ≤ 0), with the guides, the wobble and the wall."""
     energy = drills["on"][-1][0].energy
-    print(f"\npassivity: supplied {energy.supplied_j:.4f} J, stored {energy.stored_j:.4f} J, dissipated {energy.dissipated_j:.4f} J, "
-          f"worst stored − supplied {energy.worst_excess_j:+.3e} J")
+    print(f"\npassivity: supplied {energy.supplied_j:.4f} J, stored {energy.stored_j:.4f} J, dissipated {energy.dissipated_j:.4f} J, worst stored − supplied {energy.worst_excess_j:+.3e} J")
     assert all(s.energy.passive for s, _f in drills["on"]) and energy.worst_excess_j <= 1e-9
     assert energy.dissipated_j > 0.0
 
