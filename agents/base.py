@@ -21,27 +21,29 @@ only declared keys.
 from __future__ import annotations
 
 from collections.abc import Iterator, Mapping
-from typing import Any, ClassVar, Protocol, runtime_checkable
+from typing import ClassVar, Protocol, TypeVar, cast, runtime_checkable
 
 from ardoise.bus import messages as m
 from ardoise.bus.keys import Key
 from ardoise.errors import MissingKey, UndeclaredWrite
 
+M = TypeVar("M", bound=m.Message)
 
-class Snapshot(Mapping[Key, Any]):
-    """The blackboard as of one tick: read-only, keyed by registry keys."""
+
+class Snapshot(Mapping[Key[m.Message], m.Message]):
+    """The blackboard as of one tick: read-only, keyed by registry keys; ``snapshot[k]`` is of ``k``'s type."""
 
     __slots__ = ("tick", "_values", "control", "memo")
 
-    def __init__(self, tick: int, values: Mapping[Key, m.Message], control: m.ControlState | None = None, memo: Mapping[str, float] | None = None) -> None:
+    def __init__(self, tick: int, values: Mapping[Key[m.Message], m.Message], control: m.ControlState | None = None, memo: Mapping[str, float] | None = None) -> None:
         self.tick = tick
         self._values = dict(values)
         self.control = control
         self.memo: Mapping[str, float] = dict(memo or {})  # the agent's own state: the memo of its last applied step
 
-    def __getitem__(self, key: Key) -> Any:
+    def __getitem__(self, key: Key[M]) -> M:
         try:
-            return self._values[key]
+            return cast("M", self._values[key])  # each value is of its key's type (the runner decoded it against its key)
         except KeyError:
             present = ", ".join(sorted(k.name for k in self._values)) or "none"
             raise MissingKey(f"snapshot of tick {self.tick} has no {key.name}; keys present: {present}") from None
@@ -49,7 +51,7 @@ class Snapshot(Mapping[Key, Any]):
     def __contains__(self, key: object) -> bool:
         return key in self._values
 
-    def __iter__(self) -> Iterator[Key]:
+    def __iter__(self) -> Iterator[Key[m.Message]]:
         return iter(self._values)
 
     def __len__(self) -> int:
@@ -71,20 +73,20 @@ class Snapshot(Mapping[Key, Any]):
         return self.control
 
 
-class Contribution(Mapping[Key, m.Motion]):
+class Contribution(Mapping[Key[m.Delta], m.Delta]):
     """What an agent asks for at one tick: a value per written key, and optionally a
     ``memo`` of its own state that its next step will find in ``snapshot.memo``."""
 
     __slots__ = ("_values", "memo")
 
-    def __init__(self, values: Mapping[Key, m.Motion] | None = None, memo: Mapping[str, float] | None = None) -> None:
+    def __init__(self, values: Mapping[Key[m.Delta], m.Delta] | None = None, memo: Mapping[str, float] | None = None) -> None:
         self._values = dict(values) if values else {}
         self.memo = {k: float(v) for k, v in sorted(memo.items())} if memo else {}
 
-    def __getitem__(self, key: Key) -> m.Motion:
+    def __getitem__(self, key: Key[m.Delta]) -> m.Delta:
         return self._values[key]
 
-    def __iter__(self) -> Iterator[Key]:
+    def __iter__(self) -> Iterator[Key[m.Delta]]:
         return iter(self._values)
 
     def __len__(self) -> int:
@@ -94,7 +96,7 @@ class Contribution(Mapping[Key, m.Motion]):
         memo = f", memo={self.memo}" if self.memo else ""
         return f"Contribution({ {k.name: v for k, v in self._values.items()} }{memo})"
 
-    def check(self, agent: str, writes: tuple[Key, ...]) -> None:
+    def check(self, agent: str, writes: tuple[Key[m.Delta], ...]) -> None:
         """Raise :class:`UndeclaredWrite` if this touches a key not in ``writes``."""
         declared = {k.name for k in writes}
         for key, value in self._values.items():
@@ -108,7 +110,7 @@ class Contribution(Mapping[Key, m.Motion]):
         return m.Contribution(tick=tick, agent=agent, deltas=deltas, memo=self.memo)
 
 
-def _by_name(item: tuple[Key, m.Motion]) -> str:
+def _by_name(item: tuple[Key[m.Delta], m.Delta]) -> str:
     return item[0].name
 
 
@@ -116,7 +118,7 @@ def _by_name(item: tuple[Key, m.Motion]) -> str:
 class Agent(Protocol):
     """An elementary agent of the paper (section 2.2): acts on the blackboard only."""
 
-    reads: ClassVar[tuple[Key, ...]]
-    writes: ClassVar[tuple[Key, ...]]
+    reads: ClassVar[tuple[Key[m.Message], ...]]
+    writes: ClassVar[tuple[Key[m.Delta], ...]]
 
     def step(self, snapshot: Snapshot) -> Contribution: ...

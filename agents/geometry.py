@@ -6,6 +6,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from ardoise.agents.base import Contribution
 from ardoise.bus import keys
 from ardoise.bus import messages as m
 from ardoise.bus.keys import Key
@@ -47,8 +48,6 @@ def joints_of(snapshot, body: str) -> np.ndarray | None:  # type: ignore[no-unty
 
 def joint_request(body: str, names: Sequence[str], deltas: np.ndarray, delta_or: float):  # type: ignore[no-untyped-def]
     """A contribution asking joints ``names`` of ``body`` to move by ``deltas`` [rad], in Δ_or units."""
-    from ardoise.agents.base import Contribution
-
     motion = m.JointMotion(deltas={n: float(v) for n, v in zip(names, np.asarray(deltas, float) / delta_or)})
     return Contribution({keys.JOINT_MOTION(body): motion})
 
@@ -89,8 +88,6 @@ def planar_request(  # type: ignore[no-untyped-def]
 ):
     """A contribution moving the trunk by v[:3] (x, y in Δ_pos, θ in Δ_or) and ``names`` by v[3:]
     (Δ_or), scaled to norm ``weight``; only the ``memo`` when v is zero."""
-    from ardoise.agents.base import Contribution
-
     n = float(np.linalg.norm(v))
     if n == 0.0:
         return Contribution(memo=memo)

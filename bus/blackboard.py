@@ -17,8 +17,9 @@ import logging
 import threading
 import time
 from collections.abc import Callable, Iterable
-from typing import Any
+from typing import Literal, Protocol, TypeVar, overload
 
+import msgspec
 import zenoh
 
 from ardoise.bus import codec, keys
@@ -30,7 +31,16 @@ from ardoise.errors import DecodeError
 
 log = logging.getLogger(__name__)
 
-Handler = Callable[[Key, Any, str], None]
+M = TypeVar("M", bound=m.Message)
+
+Handler = Callable[[Key[M], M, str], None]  # handler(key, message, writer)
+PayloadHandler = Callable[[Key[M], M, str, bytes], None]  # handler(key, message, writer, payload)
+
+
+class Declared(Protocol):
+    """What the bus undeclares when it closes: a zenoh subscriber, on a callback or on a channel."""
+
+    def undeclare(self) -> None: ...
 
 
 class Bus:
@@ -43,8 +53,8 @@ class Bus:
         self.session = open_session(config)
         self._name = process.encode()
         self._publishers: dict[str, zenoh.Publisher] = {}
-        self._subscribers: list[Any] = []
-        self._tokens: list[Any] = []
+        self._subscribers: list[Declared] = []
+        self._tokens: list[zenoh.LivelinessToken] = []
         self._lock = threading.Lock()
         self.rejections = 0
 
@@ -65,7 +75,7 @@ class Bus:
             self.session.close()
 
     # -- writing ----------------------------------------------------------------------
-    def publisher(self, key: Key, express: bool = False) -> zenoh.Publisher:
+    def publisher(self, key: Key[msgspec.Struct], express: bool = False) -> zenoh.Publisher:
         pub = self._publishers.get(key.name)
         if pub is None:
             enc = zenoh.Encoding.APPLICATION_JSON.with_schema(codec.schema_tag(key.type))
@@ -80,19 +90,19 @@ class Bus:
         return pub
 
     @staticmethod
-    def encode(key: Key, msg: m.Message) -> bytes:
+    def encode(key: Key[m.Message], msg: m.Message) -> bytes:
         """The bytes of ``msg``, which must be of ``key``'s type."""
         if not isinstance(msg, key.type):
             raise TypeError(f"{key.name} carries {key.type.__name__}, got {type(msg).__name__}")
         return codec.encode(msg)
 
-    def put(self, key: Key, msg: m.Message, express: bool = False) -> bytes:
+    def put(self, key: Key[m.Message], msg: m.Message, express: bool = False) -> bytes:
         """Publish ``msg`` on ``key``; returns the encoded bytes."""
         payload = self.encode(key, msg)
         self.publisher(key, express).put(payload, attachment=self.seal.attach(key.name.encode(), self._name, payload))
         return payload
 
-    def put_raw(self, key: Key, payload: bytes, express: bool = False) -> None:
+    def put_raw(self, key: Key[msgspec.Struct], payload: bytes, express: bool = False) -> None:
         self.publisher(key, express).put(payload, attachment=self.seal.attach(key.name.encode(), self._name, payload))
 
     def writer_of(self, name: str, sample: zenoh.Sample, payload: bytes) -> str:
@@ -102,7 +112,13 @@ class Bus:
         return self.seal.writer(name.encode(), att.to_bytes() if att is not None else None, payload)
 
     # -- reading ------------------------------------------------------------------------
-    def subscribe(self, what: Key | KeyFamily, handler: Handler, with_payload: bool = False, writer: bool = True) -> None:
+    @overload
+    def subscribe(self, what: Key[M] | KeyFamily[M], handler: Handler[M], with_payload: Literal[False] = False, writer: bool = True) -> None: ...
+
+    @overload
+    def subscribe(self, what: Key[M] | KeyFamily[M], handler: PayloadHandler[M], with_payload: Literal[True], writer: bool = True) -> None: ...
+
+    def subscribe(self, what: Key[M] | KeyFamily[M], handler: Callable[..., None], with_payload: bool = False, writer: bool = True) -> None:  # handler: typed by the overloads
         """Call ``handler(key, message, writer)`` for each valid message on ``what``.
 
         With ``with_payload`` the handler also gets the payload bytes, as a fourth
@@ -110,8 +126,7 @@ class Bus:
         that does not check it spares reading the attachment of every sample).
         Payloads that do not decode are rejected (see :meth:`reject`), never passed on.
         """
-        single = isinstance(what, Key)
-        expr = what.expr(self.run) if single else what.wildcard(self.run)
+        expr = what.expr(self.run) if isinstance(what, Key) else what.wildcard(self.run)
         n = len(f"{keys.PREFIX}/{self.run}/")
         put = zenoh.SampleKind.PUT
         fast = codec.fast_decoder(what.type)
@@ -119,7 +134,7 @@ class Bus:
         def on_sample(sample: zenoh.Sample) -> None:
             if sample.kind != put:
                 return
-            key = what if single else what(what.owner(str(sample.key_expr)[n:]) or "_")
+            key = what if isinstance(what, Key) else what(what.owner(str(sample.key_expr)[n:]) or "_")
             payload = sample.payload.to_bytes()
             msg = fast(payload)
             who = self.writer_of(key.name, sample, payload) if writer or msg is None else ""
@@ -211,7 +226,7 @@ class Bus:
         selectors = [f"{head}**"] if names is None else [head + n for n in names]
         return {name: (payload, writer) for name, payload, writer in self.query(selectors, timeout_s)}
 
-    def subscription(self, expr: str, callback: Callable[[zenoh.Sample], None]) -> Any:
+    def subscription(self, expr: str, callback: Callable[[zenoh.Sample], None]) -> zenoh.Subscriber[None]:
         """A subscriber on ``expr`` that the caller undeclares (``.undeclare()``) when done with it."""
         return self.session.declare_subscriber(expr, callback)
 
@@ -271,7 +286,7 @@ class Store:
         self._queryable = bus.session.declare_queryable(f"{head}**", self._on_query)
         self._head = head
 
-    def put(self, key: Key, msg: m.Message, express: bool = False) -> bytes:
+    def put(self, key: Key[m.Message], msg: m.Message, express: bool = False) -> bytes:
         """Store, then publish: whoever has seen the value can also query it."""
         payload = Bus.encode(key, msg)
         with self._lock:
@@ -279,7 +294,7 @@ class Store:
         self._bus.put_raw(key, payload, express)
         return payload
 
-    def remember(self, key: Key, payload: bytes) -> None:
+    def remember(self, key: Key[msgspec.Struct], payload: bytes) -> None:
         with self._lock:
             self._latest[key.name] = payload
 

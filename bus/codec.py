@@ -11,7 +11,7 @@ from __future__ import annotations
 import json
 from collections.abc import Callable
 from functools import cache
-from typing import TypeVar
+from typing import TypeVar, cast
 
 import msgspec
 
@@ -19,7 +19,7 @@ from ardoise.bus import messages as m
 from ardoise.bus.keys import Key
 from ardoise.errors import DecodeError
 
-M = TypeVar("M", bound=m.Message)
+S = TypeVar("S", bound=msgspec.Struct)  # what a key carries: a message (or a motion, inside a contribution)
 
 ENCODING = "application/json"
 _encoder = msgspec.json.Encoder()
@@ -29,24 +29,32 @@ class _Header(msgspec.Struct):
     schema: str = ""
 
 
-def schema_tag(type_: type[m.Message]) -> str:
+def schema_tag(type_: type[msgspec.Struct]) -> str:
     """``"Poses/1"`` for :class:`~ardoise.bus.messages.Poses`."""
-    return type_.__struct_config__.tag  # type: ignore[return-value]
+    tag = type_.__struct_config__.tag
+    if not isinstance(tag, str):  # every type a key carries is tagged (messages.py): "<Name>/<version>", a motion's "motion"
+        raise TypeError(f"{type_.__name__} has no string tag (got {tag!r})")
+    return tag
 
 
 @cache
-def _decoder(type_: type) -> msgspec.json.Decoder:
+def _cached_decoder(type_: type[msgspec.Struct]) -> msgspec.json.Decoder[msgspec.Struct]:
     return msgspec.json.Decoder(type_)
 
 
+def _decoder(type_: type[S]) -> msgspec.json.Decoder[S]:
+    # functools.cache keeps no type parameters: the decoder cached for type_ is type_'s
+    return cast("msgspec.json.Decoder[S]", _cached_decoder(type_))
+
+
 @cache
-def json_schema(type_: type[m.Message]) -> bytes:
+def json_schema(type_: type[msgspec.Struct]) -> bytes:
     """The JSON Schema of a message type, as stored by the recorder."""
     return json.dumps(msgspec.json.schema(type_), sort_keys=True).encode()
 
 
 @cache
-def _prefix(type_: type) -> bytes:
+def _prefix(type_: type[msgspec.Struct]) -> bytes:
     return b'{"schema":"' + schema_tag(type_).encode() + b'"'
 
 
@@ -55,12 +63,10 @@ def encode(msg: m.Message) -> bytes:
 
 
 @cache
-def fast_decoder(type_: type[M]) -> Callable[[bytes], M | None]:
-    """The fast path of :func:`decode` for one type: the message when ``payload`` is valid and
-    starts with its schema tag (what this codec writes), else None (then :func:`decode` says why)."""
+def _cached_fast_decoder(type_: type[msgspec.Struct]) -> Callable[[bytes], msgspec.Struct | None]:
     dec, prefix = _decoder(type_).decode, _prefix(type_)
 
-    def fast(payload: bytes) -> M | None:
+    def fast(payload: bytes) -> msgspec.Struct | None:
         if not payload.startswith(prefix):
             return None
         try:
@@ -71,12 +77,19 @@ def fast_decoder(type_: type[M]) -> Callable[[bytes], M | None]:
     return fast
 
 
+def fast_decoder(type_: type[S]) -> Callable[[bytes], S | None]:
+    """The fast path of :func:`decode` for one type: the message when ``payload`` is valid and
+    starts with its schema tag (what this codec writes), else None (then :func:`decode` says why)."""
+    # functools.cache keeps no type parameters: the function cached for type_ decodes type_
+    return cast("Callable[[bytes], S | None]", _cached_fast_decoder(type_))
+
+
 def _describe(payload: bytes) -> str:
     text = payload[:80].decode("utf-8", "replace")
     return f"{len(payload)} bytes {text!r}" + ("…" if len(payload) > 80 else "")
 
 
-def decode(key: Key[M], payload: bytes, writer: str = "unknown writer") -> M:
+def decode(key: Key[S], payload: bytes, writer: str = "unknown writer") -> S:
     """Decode ``payload`` as ``key``'s type, or raise :class:`DecodeError`
     naming what was expected, what arrived and from whom."""
     msg = fast_decoder(key.type)(payload)

@@ -13,12 +13,15 @@ byte. Keys in ``diag/`` carry wall-clock observations and are recorded only.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Generic, TypeVar
+from typing import Generic, TypeVar, cast
+
+import msgspec
 
 from ardoise.bus import messages as m
 from ardoise.bus import physics_messages as pm
 
-M = TypeVar("M")
+# What a key carries; covariant: a Key[Poses] is a Key[Message] (a key is frozen, it only gives its type out)
+M = TypeVar("M", bound=msgspec.Struct, covariant=True)
 
 PREFIX = "ardoise"
 
@@ -62,8 +65,8 @@ def is_launcher(writer: str) -> bool:
     return writer == LAUNCHER or (writer.startswith(LAUNCHER + "-") and " " not in writer and "/" not in writer)
 
 
-_FAMILY_CACHE: dict[tuple[str, str], Key] = {}
-_LOOKUP_CACHE: dict[str, Key] = {}
+_FAMILY_CACHE: dict[tuple[str, str], Key[msgspec.Struct]] = {}
+_LOOKUP_CACHE: dict[str, Key[msgspec.Struct]] = {}
 
 
 @dataclass(frozen=True)
@@ -77,13 +80,14 @@ class KeyFamily(Generic[M]):
     writer: str = OWNER  # OWNER: the process the key is named after
 
     def __call__(self, owner: str) -> Key[M]:
-        key = _FAMILY_CACHE.get((self.pattern, owner))
-        if key is None:
-            if not owner or "/" in owner or "*" in owner or "$" in owner or "@" in owner:
-                raise ValueError(f"owner must be a single key segment, got {owner!r}")
-            writer = owner if self.writer == OWNER else self.writer
-            key = Key(self.pattern.format(owner), self.type, self.blackboard, self.deterministic, writer)
-            _FAMILY_CACHE[(self.pattern, owner)] = key
+        cached = _FAMILY_CACHE.get((self.pattern, owner))
+        if cached is not None:
+            return cast("Key[M]", cached)  # cached under this family's pattern: a key of this family's type
+        if not owner or "/" in owner or "*" in owner or "$" in owner or "@" in owner:
+            raise ValueError(f"owner must be a single key segment, got {owner!r}")
+        writer = owner if self.writer == OWNER else self.writer
+        key = Key(self.pattern.format(owner), self.type, self.blackboard, self.deterministic, writer)
+        _FAMILY_CACHE[(self.pattern, owner)] = key
         return key
 
     def owner(self, name: str) -> str | None:
@@ -140,11 +144,30 @@ LATENCY = KeyFamily("diag/latency/{}", m.Latency, deterministic=False, writer=SI
 LOG = KeyFamily("diag/log/{}", m.LogLine, deterministic=False)
 FMU_ERROR = KeyFamily("diag/fmu/{}", m.FmuFault, deterministic=False, writer=SIM)  # the failure that ended the run
 
-KEYS: tuple[Key, ...] = (LEADER_MOTION, SCENE, POSES, COLLISION, JOINTS, CONTROL, TICK, OUTCOME, LEDGER, JOURNAL, CONTROL_REQUEST, RECORDER_ACK, RUN_STOP, STALL, LATE, DROPS, PHYSICS, FEASIBILITY)
-FAMILIES: tuple[KeyFamily, ...] = (MOTION, JOINT_MOTION, INPUT, MOCAP_INPUT, AGENT_MEMO, PLANT, CONTRIBUTION, DEVICE, MOCAP, AGENT_INFO, REJECTED, LATENCY, LOG, FMU_ERROR)
+KEYS: tuple[Key[msgspec.Struct], ...] = (
+    LEADER_MOTION,
+    SCENE,
+    POSES,
+    COLLISION,
+    JOINTS,
+    CONTROL,
+    TICK,
+    OUTCOME,
+    LEDGER,
+    JOURNAL,
+    CONTROL_REQUEST,
+    RECORDER_ACK,
+    RUN_STOP,
+    STALL,
+    LATE,
+    DROPS,
+    PHYSICS,
+    FEASIBILITY,
+)
+FAMILIES: tuple[KeyFamily[msgspec.Struct], ...] = (MOTION, JOINT_MOTION, INPUT, MOCAP_INPUT, AGENT_MEMO, PLANT, CONTRIBUTION, DEVICE, MOCAP, AGENT_INFO, REJECTED, LATENCY, LOG, FMU_ERROR)
 
 
-def lookup(name: str) -> Key:
+def lookup(name: str) -> Key[msgspec.Struct]:
     """The registered key for a relative name; raises KeyError naming the known keys."""
     key = _LOOKUP_CACHE.get(name)
     if key is not None:

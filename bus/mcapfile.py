@@ -26,8 +26,9 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import IO
+from typing import IO, Any
 
+import msgspec
 from mcap.records import Channel, Message, Metadata
 from mcap.writer import CompressionType, Writer
 
@@ -87,7 +88,7 @@ class McapSink:
         self._last_time_ns: int | None = None
         self.flushes = 0
 
-    def _channel(self, key: Key) -> int:
+    def _channel(self, key: Key[msgspec.Struct]) -> int:
         cid = self._channels.get(key.name)
         if cid is None:
             tag = codec.schema_tag(key.type)
@@ -99,7 +100,7 @@ class McapSink:
             self._channels[key.name] = cid
         return cid
 
-    def write(self, key: Key, time_ns: int, payload: bytes) -> None:
+    def write(self, key: Key[msgspec.Struct], time_ns: int, payload: bytes) -> None:
         if time_ns != self._last_time_ns:
             self.flush()  # a new tick begins: the chunk may end here, if it is due
             self._last_time_ns = time_ns
@@ -141,8 +142,8 @@ def _flush(writer: Writer, file: IO[bytes]) -> None:
     if hasattr(writer, "flush"):
         writer.flush()
         return
-    writer._Writer__finalize_chunk()  # type: ignore[attr-defined]
-    writer._Writer__flush()  # type: ignore[attr-defined]
+    writer._Writer__finalize_chunk()  # type: ignore[attr-defined]  # mcap < 1.6's private step (name-mangled): not in the installed mcap's types
+    writer._Writer__flush()  # type: ignore[attr-defined]  # mcap < 1.6's private step (name-mangled): not in the installed mcap's types
     file.flush()
 
 
@@ -168,8 +169,10 @@ class Recording:
     error: str = ""  # why the bytes after the last record read are not a record cut by a kill
 
     @property
-    def launch(self) -> dict:
-        return json.loads(self.run.get("launch_json", "{}"))
+    def launch(self) -> dict[str, Any]:
+        """The resolved launch file the run was started from (JSON, as ``ardoise launch`` wrote it)."""
+        launch: dict[str, Any] = json.loads(self.run.get("launch_json", "{}"))
+        return launch
 
     def topic(self, name: str) -> list[Record]:
         return [r for r in self.records if r.topic == name]

@@ -39,6 +39,7 @@ from mcap.records import (
     DataEnd,
     Footer,
     Header,
+    McapRecord,
     Message,
     MessageIndex,
     Metadata,
@@ -195,7 +196,7 @@ def _walk(mm: mmap.mmap, out: Scan) -> None:
     out.end = min(pos, size)
 
 
-def _record_at(mm: mmap.mmap, pos: int, resync: bool = False) -> tuple[int, int, list]:
+def _record_at(mm: mmap.mmap, pos: int, resync: bool = False) -> tuple[int, int, list[McapRecord]]:
     """The record at ``pos``: (opcode, end offset, the record parsed, or a chunk's records); a chunk's data is checked against its CRC.
 
     Raises :class:`_Bad` saying what was expected and what was found. ``resync``: a chunk
@@ -214,7 +215,7 @@ def _record_at(mm: mmap.mmap, pos: int, resync: bool = False) -> tuple[int, int,
         raise _Bad(kind, f"expected its length of {length} bytes to end by the end of the file, got {size - pos - FRAMING.size}", True, cut=True)
     stream = ReadDataStream(BytesIO(mm[pos + FRAMING.size : end]))
     try:
-        rec = Message.read(stream, length) if opcode == Opcode.MESSAGE else READERS[Opcode(opcode)](stream)
+        rec: McapRecord = Message.read(stream, length) if opcode == Opcode.MESSAGE else READERS[Opcode(opcode)](stream)
     except Exception as exc:  # noqa: BLE001 - whatever the parse hits, the record is damaged
         raise _Bad(kind, f"expected its fields to fit its {length} bytes, got {type(exc).__name__}{f': {exc}' if str(exc) else ''}", False) from None
     if stream.count != length:  # mcap's writer pads no record: a field that ends early is a damaged one (a length, an opcode)
@@ -224,7 +225,7 @@ def _record_at(mm: mmap.mmap, pos: int, resync: bool = False) -> tuple[int, int,
     return opcode, end, _chunk_records(rec, kind, resync) if isinstance(rec, Chunk) else [rec]
 
 
-def _chunk_records(chunk: Chunk, kind: str, resync: bool) -> list:
+def _chunk_records(chunk: Chunk, kind: str, resync: bool) -> list[McapRecord]:
     """The records of the chunk, decompressed and checked against its CRC; else :class:`_Bad`."""
     if chunk.compression not in ("", "zstd", "lz4"):
         raise _Bad(kind, f"expected a compression of '', 'zstd' or 'lz4', got {chunk.compression!r}", False)

@@ -69,7 +69,8 @@ def free_port(host: str = "127.0.0.1") -> int:
     """A TCP port free on ``host`` now (for the master's listening endpoint)."""
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
         s.bind((host, 0))
-        return s.getsockname()[1]
+        port: int = s.getsockname()[1]  # getsockname() is typed Any: (host, port) for AF_INET
+        return port
 
 
 def add_bus_flags(parser: argparse.ArgumentParser) -> None:

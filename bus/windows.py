@@ -9,6 +9,8 @@ acted on, and nothing a consumer holds for later grows without bound.
 
 from __future__ import annotations
 
+from ardoise.bus import keys
+
 TICK_AHEAD = 4096  # a tick more than this ahead of the last one seen is refused [ticks]
 LATE_TICKS = 256  # a contribution older than this (realtime lateness, replay's ledger) is refused [ticks]
 SEQ_JUMP = 1 << 20  # a device's sample seq may not jump further than this past its last one
@@ -20,8 +22,6 @@ def tick_refusal(tick: int, last: int, writer: str) -> tuple[str, str] | None:
     """Why a ``tick`` message from ``writer`` must be refused by a process whose last tick is
     ``last`` (-1: none yet), as (expected, got); None when it is to be taken (``tick == last``
     is the master's resend of a stalled tick: answered again, not refused)."""
-    from ardoise.bus import keys
-
     if writer != keys.SIM:
         return f"a tick written by {keys.SIM}", f"one written by {writer}"
     if tick < last:

@@ -1,9 +1,19 @@
-"""The ``ardoise`` command: one entry point, one subcommand per job."""
+"""The ``ardoise`` command: one entry point, one subcommand per job.
+
+Imports: only what every invocation needs (the parser, its ranges and bus flags) is imported
+at the top; each command imports its own modules inside its function, and a process command
+(``ardoise sim``, ``agent``, ...) its process module by name, so that ``ardoise --help`` and a
+short command do not pay for the others' (the sim, the reports, matplotlib, rerun).
+"""
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
+import logging
+import os
+import subprocess
 import sys
 import time
 from importlib import resources
@@ -11,7 +21,9 @@ from pathlib import Path
 
 import msgspec
 
-from ardoise.errors import ArdoiseError
+from ardoise.bus.session import add_bus_flags
+from ardoise.errors import ArdoiseError, require
+from ardoise.spec import limits
 
 PROCESS_COMMANDS = {
     "sim": "ardoise.sim.process",
@@ -64,6 +76,8 @@ def _print_outcome(result, out, report: list[str] | None = None) -> None:
 
 
 def cmd_launch(args: argparse.Namespace) -> int:
+    if args.view:
+        require("rerun", "--view (the live Rerun view)")
     from ardoise.launch import launcher
     from ardoise.launch.load import load as load_launch
     from ardoise.sim.scene import load_scene
@@ -182,6 +196,7 @@ def cmd_repair(args: argparse.Namespace) -> int:
 
 
 def cmd_certs(args: argparse.Namespace) -> int:
+    require("cryptography", "ardoise certs")
     from ardoise.launch import access, security
     from ardoise.launch.load import load as load_launch
 
@@ -194,6 +209,8 @@ def cmd_certs(args: argparse.Namespace) -> int:
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
+    if getattr(args, "view", False):
+        require("rerun", "--view (the live Rerun view)")
     from ardoise.bus.mcapfile import recording_path
 
     path = recording_path(args.file)  # before the bus is imported
@@ -233,6 +250,7 @@ def cmd_control(args: argparse.Namespace) -> int:
 
 def cmd_view(args: argparse.Namespace) -> int:
     """A recording (every tick) or a live run (rate-limited) in Rerun: an .rrd and/or a viewer."""
+    require("rerun", "ardoise view")
     if args.file:
         from ardoise.bus.mcapfile import recording_path
 
@@ -245,8 +263,6 @@ def cmd_view(args: argparse.Namespace) -> int:
         view = from_recording(args.file, rrd)
         print(f"view: {view.logged} messages logged, {view.skipped} not shown; {rrd}")
         if args.spawn:
-            import subprocess
-
             from ardoise.recordings.view_live import viewer_executable
 
             subprocess.Popen([viewer_executable(), str(rrd), "--bind", args.bind, "--memory-limit", args.memory_limit])
@@ -260,24 +276,20 @@ def cmd_view(args: argparse.Namespace) -> int:
 
 
 def _seed(text: str) -> int:
-    from ardoise.spec.limits import SEED
-
     try:
         value = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
     if value < 0:
         raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {value}")
-    if value > SEED.hi:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0 and <= {SEED.hi}, got {value}")
+    if value > limits.SEED.hi:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0 and <= {limits.SEED.hi}, got {value}")
     return value
 
 
 def _number(name: str, lo: float | None = None, hi: float | None = None, **kw):  # type: ignore[no-untyped-def]
     """An argparse type: a number in a range of core/spec/limits.py (``name``), or in ``lo``..``hi``;
     a refusal says what was expected and what arrived, on one line."""
-    from ardoise.spec import limits
-
     r = getattr(limits, name) if lo is None else limits.Range(lo, hi, **kw)
 
     def parse(text: str) -> float | int:
@@ -294,7 +306,7 @@ def _number(name: str, lo: float | None = None, hi: float | None = None, **kw): 
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="ardoise", description=__doc__)
+    p = argparse.ArgumentParser(prog="ardoise", description=__doc__.partition("\n")[0] if __doc__ else None)
     sub = p.add_subparsers(dest="command", required=True)
 
     for name in ("launch", "run"):
@@ -371,8 +383,6 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--guide-off", action="store_true")
     sp.set_defaults(func=cmd_control)
 
-    from ardoise.bus.session import add_bus_flags
-
     sp = sub.add_parser("view", help="show a run in Rerun: from a recording, or live (--run, --connect); writes an .rrd and/or spawns a viewer")
     sp.add_argument("file", nargs="?", default=None, help="an .mcap recording (every tick is logged); leave out for a live run")
     sp.add_argument("--run", default=None, help="live: the run id")
@@ -394,8 +404,12 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] in PROCESS_COMMANDS:
-        import importlib
-
+        if argv[0] == "panel":
+            try:
+                require("textual", "ardoise panel")
+            except ArdoiseError as exc:
+                print(f"ardoise: error: {exc}", file=sys.stderr)
+                return 2
         return importlib.import_module(PROCESS_COMMANDS[argv[0]]).main(argv[1:])
     args = build_parser().parse_args(argv)
     try:
@@ -412,9 +426,6 @@ def entry() -> None:
     which aborts the process ("FATAL: exception not rethrown"); every session is
     closed by then, so nothing is lost by skipping finalisation.
     """
-    import logging
-    import os
-
     code = main()
     logging.shutdown()
     sys.stdout.flush()

@@ -1,5 +1,10 @@
 """Every error ardoise raises on purpose derives from :class:`ArdoiseError`."""
 
+from __future__ import annotations
+
+import importlib
+from types import ModuleType
+
 
 class ArdoiseError(Exception):
     """Root of ardoise's errors."""
@@ -34,3 +39,28 @@ class MissingKey(ArdoiseError):
 
 class FrameNotFound(InvalidParameter):
     """A model has no frame of that name; the message lists the valid ones."""
+
+
+class MissingExtra(ArdoiseError):
+    """An optional capability whose package is not installed; the message names the extra."""
+
+
+EXTRAS = {  # module -> (the extra that installs it, its package on the index)
+    "rerun": ("view", "rerun-sdk"),
+    "fmpy": ("fmu", "fmpy"),
+    "textual": ("panel", "textual"),
+    "cryptography": ("multihost", "cryptography"),
+    "ezc3d": ("devices", "ezc3d"),
+    "hid": ("devices", "hidapi"),
+    "pandas": ("notebook", "pandas"),
+}
+
+
+def require(module: str, what: str) -> ModuleType:
+    """Import an optional capability's module, or raise :class:`MissingExtra` saying which
+    extra installs it (``pip install 'ardoise[<extra>]'``); ``what`` names what needs it."""
+    try:
+        return importlib.import_module(module)
+    except ImportError:
+        extra, package = EXTRAS.get(module.partition(".")[0], ("all", module))
+        raise MissingExtra(f"{what} needs {package}, which is not installed: pip install 'ardoise[{extra}]'") from None

@@ -38,6 +38,8 @@ from textual.widgets import DataTable, Footer, Static
 
 from ardoise.bus import codec, keys
 from ardoise.bus import messages as m
+from ardoise.bus.blackboard import Bus
+from ardoise.bus.session import add_bus_flags, bus_from_args
 from ardoise.errors import DecodeError
 from ardoise.panel_model import SENDER, PanelError, PanelModel, Row, describe  # noqa: F401 - the panel's model
 
@@ -287,9 +289,6 @@ class PanelApp(App[int]):
 
 
 def main(argv: list[str] | None = None) -> int:
-    from ardoise.bus.blackboard import Bus
-    from ardoise.bus.session import add_bus_flags, bus_from_args
-
     p = argparse.ArgumentParser(prog="ardoise panel", description="the master agent window: watch and change a running run's live control")
     p.add_argument("--run", required=True, help="run id (the `run:` of its launch file)")
     p.add_argument("--wait", type=float, default=5.0, metavar="S", help="say the run is missing after S seconds without its control state (default 5)")

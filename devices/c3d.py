@@ -269,9 +269,9 @@ def read_c3d(path: str | Path) -> MarkerClip:
         raise MocapError(f"{src}: cannot read: {exc}") from None
     layout = _check_layout(raw, size, src)
     try:
-        import ezc3d
+        import ezc3d  # optional (the devices extra): only reading a C3D file needs it
     except ImportError:
-        raise MocapError(f"{src}: reading C3D files needs ezc3d (pip install ezc3d)") from None
+        raise MocapError(f"{src}: reading C3D files needs ezc3d, which is not installed: pip install 'ardoise[devices]'") from None
     try:
         c = ezc3d.c3d(src)
         pts = np.asarray(c["data"]["points"], dtype=float)

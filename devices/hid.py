@@ -152,9 +152,9 @@ def open_hid(vendor_id: int | None = None, product_id: int | None = None, **kwar
     :class:`HidSpaceMouse`. The device is set non-blocking.
     """
     try:
-        import hid  # type: ignore[import-not-found]
+        import hid  # type: ignore[import-not-found]  # optional (the devices extra): only a live HID SpaceMouse needs hidapi
     except ImportError as exc:
-        raise DeviceUnavailable("hidapi is not installed: pip install hidapi (Debian: apt install libhidapi-hidraw0), or run spacenavd and use SpnavClient") from exc
+        raise DeviceUnavailable("hidapi is not installed: pip install 'ardoise[devices]' (Debian: apt install libhidapi-hidraw0), or run spacenavd and use SpnavClient") from exc
     if not hasattr(hid, "device") or not hasattr(hid, "enumerate"):
         raise DeviceUnavailable(f"the 'hid' module at {getattr(hid, '__file__', '?')} is not hidapi's (no hid.device / hid.enumerate): pip uninstall hid; pip install hidapi")
     every = list(hid.enumerate())

@@ -12,7 +12,10 @@ import threading
 import time
 
 from ardoise.bus import messages as m
+from ardoise.devices.hid import HidSpaceMouse, RecordedHid, open_hid
+from ardoise.devices.natnet_receiver import NatNetReceiver
 from ardoise.devices.shaping import Shaping
+from ardoise.devices.spacenav import ButtonEvent, MotionEvent, SpnavClient
 
 
 class SpacenavLive:
@@ -26,15 +29,11 @@ class SpacenavLive:
         self._buttons = 0
 
     def open(self) -> None:
-        from ardoise.devices.spacenav import SpnavClient
-
         client = SpnavClient(path=self.socket, client_name="ardoise")
         client.connect()
         self._client = client
 
     def read(self, device: str, seq: int, timeout_s: float) -> list[m.DeviceSample]:
-        from ardoise.devices.spacenav import ButtonEvent, MotionEvent
-
         ev = self._client.read_event(timeout_s)
         if isinstance(ev, MotionEvent):
             self._axes = self.shaping.shape_counts(ev.axes)
@@ -75,8 +74,6 @@ class HidLive:
         self._stop = stop or threading.Event()
 
     def open(self) -> None:
-        from ardoise.devices.hid import HidSpaceMouse, RecordedHid, open_hid
-
         if self.recorded:
             self._replay = RecordedHid(self.recorded)
             self._mouse = HidSpaceMouse(self._replay, clock_ns=self._replay.clock_ns)
@@ -135,8 +132,6 @@ class NatNetLive:
         self._rx = None
 
     def open(self) -> None:
-        from ardoise.devices.natnet_receiver import NatNetReceiver
-
         server = None
         if self.server:
             host, _, port = self.server.rpartition(":")

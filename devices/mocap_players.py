@@ -16,14 +16,15 @@ from collections.abc import Callable
 import numpy as np
 
 from ardoise.bus import messages as m
+from ardoise.devices.bvh import read_bvh
+from ardoise.devices.c3d import MarkerClip, read_c3d
+from ardoise.devices.mapping import load_mapping
 from ardoise.errors import SpecError
 from ardoise.spec.launch import DeviceEntry
 
 
 class MocapPlayer:
     def __init__(self, clip, mapping=None) -> None:  # type: ignore[no-untyped-def]
-        from ardoise.devices.c3d import MarkerClip
-
         if mapping is None and not isinstance(clip, MarkerClip):
             raise SpecError(f"{clip.source}: a BVH device needs a mapping file (its positions are in file units; the mapping's scale makes them metres)")
         if mapping is not None:
@@ -70,10 +71,6 @@ class MocapPlayer:
 
 
 def mocap_player(entry: DeviceEntry) -> MocapPlayer:
-    from ardoise.devices.bvh import read_bvh
-    from ardoise.devices.c3d import read_c3d
-    from ardoise.devices.mapping import load_mapping
-
     clip = read_c3d(entry.file) if entry.kind == "c3d" else read_bvh(entry.file)
     mapping = load_mapping(entry.mapping) if entry.mapping else None
     return MocapPlayer(clip, mapping)

@@ -6,6 +6,8 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+import msgspec
+
 from ardoise.bus import codec, keys
 from ardoise.bus import messages as m
 from ardoise.devices.track import Track
@@ -52,7 +54,7 @@ class RecordingPlayer:
     """
 
     def __init__(self, path: str | Path, source: str) -> None:
-        from ardoise.bus.mcapfile import read
+        from ardoise.bus.mcapfile import read  # recording devices only: mcap and its codecs would add ~30 ms to every device start
 
         rec = read(path)
         self.samples: list[m.DeviceSample | m.MocapFrame] = []
@@ -65,8 +67,6 @@ class RecordingPlayer:
         self.samples.sort(key=lambda s: s.seq)
 
     def _renamed(self, s: m.DeviceSample | m.MocapFrame, device: str, seq: int, tick: int) -> m.DeviceSample | m.MocapFrame:
-        import msgspec
-
         return msgspec.structs.replace(s, device=device, seq=seq, tick=tick, received_ns=time.monotonic_ns())
 
     def for_tick(self, device: str, tick: int, sim_time_ns: int) -> m.DeviceSample | m.MocapFrame:

@@ -2,18 +2,18 @@
 
 from __future__ import annotations
 
+import logging
+import sys
+
+from ardoise.bus import process
 from ardoise.bus.blackboard import Bus
 from ardoise.devices.bridge import DeviceBridge
 from ardoise.devices.sources import button_actions, source_for
+from ardoise.errors import ArdoiseError
+from ardoise.spec import launch as launchfile
 
 
 def main(argv: list[str] | None = None) -> int:
-    import logging
-
-    from ardoise.bus import process
-    from ardoise.errors import ArdoiseError
-    from ardoise.spec import launch as launchfile
-
     p = process.parser("ardoise device", "a device bridge: replays an input track")
     p.add_argument("name")
     args = p.parse_args(argv)
@@ -37,6 +37,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    import sys
-
     sys.exit(main())

@@ -26,7 +26,7 @@ def source_for(entry: DeviceEntry):
     if kind == "recording":
         return RecordingPlayer(entry.file, entry.source)
     if kind in ("c3d", "bvh"):
-        from ardoise.devices.mocap_players import mocap_player
+        from ardoise.devices.mocap_players import mocap_player  # mocap devices only: numpy and the C3D/BVH readers would add ~100 ms to every device start
 
         return mocap_player(entry)
     if kind == "spacenav":

@@ -16,6 +16,8 @@ from __future__ import annotations
 import sys
 from dataclasses import dataclass
 
+from ardoise.agents import registry
+from ardoise.agents.runner import snapshot_keys
 from ardoise.bus import keys
 from ardoise.spec import launch as launchfile
 
@@ -37,9 +39,6 @@ def _own(name: str) -> tuple[str, ...]:
 
 def agent_access(entry: launchfile.AgentEntry, base_dir: str) -> Access:
     """An agent's access, from the agent itself (its reads may depend on its parameters)."""
-    from ardoise.agents import registry
-    from ardoise.agents.runner import snapshot_keys
-
     if base_dir not in sys.path:
         sys.path.insert(0, base_dir)  # a user's module:Class next to the launch file
     agent = registry.build(entry.kind, dict(entry.params))

@@ -31,6 +31,7 @@ one machine too.
 
 from __future__ import annotations
 
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -75,8 +76,6 @@ def placement(spec: launchfile.LaunchSpec) -> dict[str, str]:
 
 def socket_path(run_id: str, host: str) -> Path:
     """The router's Unix socket for its host's processes (short: a socket path has at most 107 bytes)."""
-    import tempfile
-
     return Path(tempfile.gettempdir()) / f"ardoise-{run_id}-{host}.sock"
 
 

@@ -49,14 +49,14 @@ def certs_dir(launch: launchfile.Launch) -> Path:
 
 # -- generation -----------------------------------------------------------------------------------
 def _name(common: str):  # type: ignore[no-untyped-def]
-    from cryptography import x509
+    from cryptography import x509  # optional (the multihost extra): only ardoise certs needs cryptography
     from cryptography.x509.oid import NameOID
 
     return x509.Name([x509.NameAttribute(NameOID.ORGANIZATION_NAME, "ardoise"), x509.NameAttribute(NameOID.COMMON_NAME, common)])
 
 
 def _write_key(path: Path, key) -> None:  # type: ignore[no-untyped-def]
-    from cryptography.hazmat.primitives import serialization
+    from cryptography.hazmat.primitives import serialization  # optional (the multihost extra): only ardoise certs needs cryptography
 
     data = key.private_bytes(serialization.Encoding.PEM, serialization.PrivateFormat.PKCS8, serialization.NoEncryption())
     path.write_bytes(data)
@@ -64,13 +64,13 @@ def _write_key(path: Path, key) -> None:  # type: ignore[no-untyped-def]
 
 
 def _write_cert(path: Path, cert) -> None:  # type: ignore[no-untyped-def]
-    from cryptography.hazmat.primitives import serialization
+    from cryptography.hazmat.primitives import serialization  # optional (the multihost extra): only ardoise certs needs cryptography
 
     path.write_bytes(cert.public_bytes(serialization.Encoding.PEM))
 
 
 def _san(address: str):  # type: ignore[no-untyped-def]
-    from cryptography import x509
+    from cryptography import x509  # optional (the multihost extra): only ardoise certs needs cryptography
 
     names: list = [x509.DNSName("localhost"), x509.IPAddress(ipaddress.ip_address("127.0.0.1"))]
     try:
@@ -82,7 +82,7 @@ def _san(address: str):  # type: ignore[no-untyped-def]
 
 def generate(launch: launchfile.Launch, out: Path, users: list[str], days: int = 365) -> list[Path]:
     """Write the CA, one certificate per host and the users' passwords into ``out``."""
-    from cryptography import x509
+    from cryptography import x509  # optional (the multihost extra): only ardoise certs needs cryptography
     from cryptography.hazmat.primitives import hashes
     from cryptography.hazmat.primitives.asymmetric import ec
     from cryptography.x509.oid import ExtendedKeyUsageOID

@@ -28,14 +28,19 @@ Entities (everything in metres, world Z up), laid out by the default :func:`blue
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import Any
 
+import fcl
 import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
+from rerun.chunk import RrdReader
 
 from ardoise.bus import codec, keys
 from ardoise.bus import messages as m
+from ardoise.bus.mcapfile import read
+from ardoise.sim.model.rotations import matrix_to_quat
 
 SEGMENT = 100  # points per trajectory segment: a growing strip costs O(SEGMENT) per tick, not O(ticks)
 BODY = "world/bodies"
@@ -46,8 +51,6 @@ TARGET_COLOUR = (40, 200, 80, 255)
 
 
 def _quat_of_matrix(r: np.ndarray) -> list[float]:
-    from ardoise.sim.model.rotations import matrix_to_quat
-
     return [float(c) for c in matrix_to_quat(r)]
 
 
@@ -143,7 +146,7 @@ class SceneView:
             colour = STATIC_COLOUR if b.static else MOVING_COLOUR
             s = b.shape
             if isinstance(s, m.Articulated):
-                from ardoise.sim.model import models
+                from ardoise.sim.model import models  # articulated scenes only: pinocchio and the models would add ~60 ms to every view start
 
                 self.models[b.name] = models.of(s)
                 continue
@@ -188,8 +191,6 @@ class SceneView:
             self._sight(name, model, qa)
 
     def _skin(self, name: str, model: Any, q: np.ndarray) -> None:
-        import fcl
-
         groups: dict[str, dict[str, list]] = {}
         for (frame, obj), geom in zip(model.collision_objects(q), model.part_geometries):
             r = np.asarray(obj.getRotation(), float)
@@ -321,10 +322,6 @@ def recording_stream(application: str, recording_id: str) -> rr.RecordingStream:
 
 def from_recording(path, rrd, application: str = "ardoise") -> SceneView:  # type: ignore[no-untyped-def]
     """Log every message of recording ``path`` into the ``.rrd`` file ``rrd``; the view, for its counts."""
-    from pathlib import Path
-
-    from ardoise.bus.mcapfile import read
-
     r = read(path)
     rec = recording_stream(application, r.run.get("run_id", Path(path).stem))
     Path(rrd).parent.mkdir(parents=True, exist_ok=True)
@@ -341,8 +338,6 @@ def from_recording(path, rrd, application: str = "ardoise") -> SceneView:  # typ
 def read_rrd(path) -> dict[str, list[dict[str, list]]]:  # type: ignore[no-untyped-def]
     """An ``.rrd`` read back: per entity path, its chunks as ``{column: values per row}``
     (``tick`` and ``sim_time`` among the columns of temporal chunks; none in static ones)."""
-    from rerun.chunk import RrdReader
-
     out: dict[str, list[dict[str, list]]] = {}
     for chunk in RrdReader(str(path)).stream().collect().stream():
         out.setdefault(chunk.entity_path, []).append(chunk.to_record_batch().to_pydict())

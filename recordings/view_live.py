@@ -38,7 +38,8 @@ from pathlib import Path
 
 import rerun as rr
 
-from ardoise.bus import keys
+from ardoise.bus import keys, process
+from ardoise.bus.blackboard import Bus
 from ardoise.recordings.view import SceneView, blueprint, recording_stream
 
 log = logging.getLogger("ardoise.view")
@@ -209,9 +210,6 @@ def _active_agents(view: SceneView) -> set[str]:
 
 
 def run(bus_config, run_id: str, rrd: Path | None, spawn: bool, hz: float = 30.0, bind: str = "127.0.0.1", port: int = 9876, memory_limit: str = "25%", stop: threading.Event | None = None) -> int:  # type: ignore[no-untyped-def]
-    from ardoise.bus import process
-    from ardoise.bus.blackboard import Bus
-
     stop = stop or threading.Event()
     rec = recording_stream("ardoise", run_id)
     sinks = []

@@ -13,19 +13,25 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Callable, Sequence
+from typing import Protocol
 
 import msgspec
 
 from ardoise.bus import codec, keys, windows
 from ardoise.bus import messages as m
 from ardoise.sim.inbox import Slot
-from ardoise.sim.tick import ReplaySchedule, apply_request
+from ardoise.sim.tick import Item, ReplaySchedule, apply_request
 from ardoise.sim.world_model import WorldModel
 
-Publish = Callable[..., None]  # publish(key, msg=None, payload=None): a blackboard value, if it changed
-Put = Callable[[keys.Key, m.Message], object]  # a plain put (diagnostics)
+
+class Publish(Protocol):
+    """``publish(key, msg=None, payload=None)``: a blackboard value (the message, or its bytes), if it changed."""
+
+    def __call__(self, key: keys.Key[msgspec.Struct], msg: m.Message | None = None, payload: bytes | None = None) -> None: ...
+
+
+Put = Callable[[keys.Key[m.Message], m.Message], object]  # a plain put (diagnostics)
 Reject = Callable[[str, str, str, str], None]  # reject(key, writer, expected, got)
-Item = tuple[str, int]  # a barrier item: (agent or "device:<name>", tick)
 
 
 class LiveInputs:
@@ -49,7 +55,7 @@ class LiveInputs:
         with self._lock:
             self._requests.append(msg)
 
-    def on_device(self, key: keys.Key, msg: m.DeviceSample | m.MocapFrame, writer: str, now: int) -> Item | None:
+    def on_device(self, key: keys.Key[m.DeviceSample | m.MocapFrame], msg: m.DeviceSample | m.MocapFrame, writer: str, now: int) -> Item | None:
         """File a device sample while tick ``now`` is open; returns its barrier item, or None
         when it is refused (recorded) or a copy of the last one (its answer to a tick sent again)."""
         device = keys.DEVICE.owner(key.name) or keys.MOCAP.owner(key.name) or ""
@@ -138,7 +144,7 @@ class RecordedInputs:
     def on_request(self, msg: m.ControlRequest) -> None:
         """Live requests do not steer a replay: its control is the recording's."""
 
-    def on_device(self, key: keys.Key, msg: m.DeviceSample | m.MocapFrame, writer: str, now: int) -> Item | None:
+    def on_device(self, key: keys.Key[m.DeviceSample | m.MocapFrame], msg: m.DeviceSample | m.MocapFrame, writer: str, now: int) -> Item | None:
         return None
 
     def scene(self, world: WorldModel) -> bytes:

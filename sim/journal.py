@@ -31,7 +31,7 @@ class Journal:
         self.acked = -1  # the last tick the recorder has written
         self.arrived = threading.Event()  # an acknowledgement came
 
-    def add(self, key: keys.Key, payload: bytes) -> None:
+    def add(self, key: keys.Key[msgspec.Struct], payload: bytes) -> None:
         if self.enabled:
             self._entries.append((key.name, msgspec.Raw(payload)))
 

@@ -38,7 +38,7 @@ from ardoise.sim.fmu.plant import FmuFailure, Plant
 from ardoise.sim.inbox import Inbox, Slot
 from ardoise.sim.inputs import LiveInputs, RecordedInputs
 from ardoise.sim.journal import Journal
-from ardoise.sim.tick import Barrier, ReplaySchedule, combine, due_agents
+from ardoise.sim.tick import Barrier, Item, ReplaySchedule, combine, due_agents
 from ardoise.sim.world_model import WorldModel
 
 log = logging.getLogger(__name__)
@@ -119,7 +119,7 @@ class Master:
         )
         self.inbox = Inbox(self.order)
         self.journal = Journal(bus, config.recorder, config.journal_every, config.window, back_pressure=config.mode == "lockstep" or self.inputs.replay)
-        self.barrier = Barrier()
+        self.barrier: Barrier[Item] = Barrier()
         self.driver: Driver = _Idle()
         self.versions: dict[str, int] = {}
         self._versions_cache: dict[str, int] | None = None
@@ -143,7 +143,7 @@ class Master:
     def _reject(self, key: str, writer: str, expected: str, got: str) -> None:
         self.bus.reject(DecodeError(key, expected, got, writer))
 
-    def _on_contribution(self, key: keys.Key, msg: m.Contribution, writer: str, payload: bytes) -> None:
+    def _on_contribution(self, key: keys.Key[m.Contribution], msg: m.Contribution, writer: str, payload: bytes) -> None:
         owner = keys.CONTRIBUTION.owner(key.name)
         if owner not in self.control.agents:
             self._reject(key.name, writer, f"a contribution of one of {self.order}", f"one for agent {owner!r}")
@@ -157,15 +157,15 @@ class Master:
         if offered.taken and self.barrier.arrive((owner, msg.tick)):
             self.driver.progress()
 
-    def _on_request(self, key: keys.Key, msg: m.ControlRequest, writer: str) -> None:
+    def _on_request(self, key: keys.Key[m.ControlRequest], msg: m.ControlRequest, writer: str) -> None:
         self.inputs.on_request(msg)  # anyone may ask (operators' tools); the request itself is checked when applied
 
-    def _on_device(self, key: keys.Key, msg: m.DeviceSample | m.MocapFrame, writer: str) -> None:
+    def _on_device(self, key: keys.Key[m.DeviceSample | m.MocapFrame], msg: m.DeviceSample | m.MocapFrame, writer: str) -> None:
         item = self.inputs.on_device(key, msg, writer, self.tick)
         if item is not None and self.barrier.arrive(item):
             self.driver.progress()
 
-    def _on_ack(self, key: keys.Key, msg: m.RecorderAck, writer: str) -> None:
+    def _on_ack(self, key: keys.Key[m.RecorderAck], msg: m.RecorderAck, writer: str) -> None:
         if writer != keys.RECORDER:
             self._reject(key.name, writer, f"an acknowledgement written by {keys.RECORDER}", f"one written by {writer}")
             return
@@ -175,7 +175,7 @@ class Master:
         self.journal.acknowledge(msg.tick)
         self.driver.acknowledged()
 
-    def _on_run_stop(self, key: keys.Key, msg: m.RunStop, writer: str) -> None:
+    def _on_run_stop(self, key: keys.Key[m.RunStop], msg: m.RunStop, writer: str) -> None:
         """A launcher says a process it started is lost for good: the run ends at the next tick boundary."""
         if not key.may_write(writer):
             self._reject(key.name, writer, "a stop written by the run's launcher", f"one written by {writer}")
@@ -303,9 +303,10 @@ class Master:
         self.journal.add(keys.TICK, self.store.put(keys.TICK, tick, express=True))
         self.journal.tick_added(t, finished)
 
-    def _publish(self, key: keys.Key, msg: m.Message | None = None, payload: bytes | None = None) -> None:
-        """Publish a blackboard value if its bytes changed; it becomes version ``msg.tick``."""
+    def _publish(self, key: keys.Key[msgspec.Struct], msg: m.Message | None = None, payload: bytes | None = None) -> None:
+        """Publish a blackboard value (``msg`` or its bytes ``payload``) if its bytes changed; it becomes version ``msg.tick``."""
         if payload is None:
+            assert msg is not None, "a blackboard value is published as a message or as its bytes"
             payload = codec.encode(msg)
         stripped = _strip_tick(payload)
         if self._last_payload.get(key.name) == stripped:

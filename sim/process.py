@@ -2,7 +2,7 @@
 
 The run's outcome is on the bus (``keys.OUTCOME``, from the master's store); when the run
 ended early, the reason follows it on ``diag/log/sim`` (a ``LogLine`` of level ``STOP``),
-which is how the launcher learns both (``launch/launcher.py``: ``RunWatch``). What it prints
+which is how the launcher learns both (``launch/supervision.py``: ``RunWatch``). What it prints
 is for people only."""
 
 from __future__ import annotations
@@ -10,7 +10,6 @@ from __future__ import annotations
 import logging
 import sys
 import time
-from typing import TYPE_CHECKING
 
 from ardoise.bus import codec, keys, process
 from ardoise.bus import messages as m
@@ -19,14 +18,13 @@ from ardoise.bus.process import EXIT_ABORTED, STOP_LEVEL
 from ardoise.bus.session import BusConfig
 from ardoise.errors import ArdoiseError
 from ardoise.sim import drivers
+from ardoise.sim.fmu.plant import FmuFailure, Plant
 from ardoise.sim.master import Master, MasterConfig
 from ardoise.sim.scene import load_scene
+from ardoise.sim.schedule import schedule_from
 from ardoise.sim.tick import ReplaySchedule
 from ardoise.sim.world import World
 from ardoise.spec import launch as launchfile
-
-if TYPE_CHECKING:
-    from ardoise.sim.fmu.plant import Plant
 
 log = logging.getLogger("ardoise.sim")
 
@@ -51,7 +49,7 @@ def master_config(launch: launchfile.Launch) -> MasterConfig:
 def world_of(launch: launchfile.Launch, scene: m.Scene) -> World:
     """The world the master steps: the physical manikin when the launch file has a ``physics:`` section."""
     if launch.spec.physics is not None:
-        from ardoise.sim.physics.world import PhysicsWorld
+        from ardoise.sim.physics.world import PhysicsWorld  # physics mode only: its engine and proxsuite would add ~60 ms to every sim start
 
         return PhysicsWorld(scene, launch.spec.physics, launch.spec.tick_hz)  # type: ignore[return-value]
     return World(scene)
@@ -78,8 +76,6 @@ def run(bus_config: BusConfig, launch: launchfile.Launch, schedule: ReplaySchedu
         cfg.guides = {name: g.enabled for name, g in setup.guides.items()}
     plant = None
     if launch.spec.fmus:  # one worker process per FMU, opened before the run starts
-        from ardoise.sim.fmu.plant import FmuFailure, Plant
-
         try:
             plant = Plant(launch.spec.fmus, launch.spec.tick_hz, launch.run_id)
             plant.start()
@@ -141,8 +137,6 @@ def main(argv: list[str] | None = None) -> int:
     launch = launchfile.read_json(args.launch_json)
     schedule = None
     if args.replay:
-        from ardoise.sim.schedule import schedule_from
-
         schedule = schedule_from(args.replay)
     return run(process.bus_from_args(args), launch, schedule, tuple(args.wait_for))
 

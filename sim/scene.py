@@ -43,6 +43,8 @@ import trimesh
 
 from ardoise.bus.messages import Articulated, Body, Box, Cylinder, Guide, Mesh, Pose, Scene, Shape, Sphere, Target
 from ardoise.errors import SpecError
+from ardoise.sim.model.humanoid import PHYSICAL_MODELS
+from ardoise.sim.model.models import MODELS, build
 from ardoise.sim.model.rotations import rpy_to_quat
 from ardoise.sim.start import NO_JITTER, StartJitter, jitter_start
 from ardoise.spec.loader import load, spec_error
@@ -216,9 +218,6 @@ class _Checker:
             self.positive(path + ("radius",), spec.radius, "radius [m]")
             return Sphere(radius=spec.radius)
         if isinstance(spec, ArticulatedSpec):
-            from ardoise.sim.model.humanoid import PHYSICAL_MODELS
-            from ardoise.sim.model.models import MODELS
-
             if spec.model in PHYSICAL_MODELS:  # the physics mode's manikin (its posture is the launch file's physics.posture)
                 if spec.posture_deg:
                     raise self.error(path + ("posture_deg",), f"model `{spec.model}` is the physics mode's manikin: give its start posture in the launch file's physics.posture")
@@ -239,8 +238,6 @@ class _Checker:
         """The starting joint angles [rad], checked against the model's joints and limits."""
         if not spec.posture_deg:
             return {}
-        from ardoise.sim.model.models import build
-
         model = build(spec.model, tuple(spec.head_limits_deg) if spec.head_limits_deg is not None else None)
         index = {n: i for i, n in enumerate(model.names)}
         trunk = set(model.names[model.trunk_index])
@@ -321,9 +318,6 @@ class _Checker:
         if spec.frame:
             if not articulated:
                 raise self.error(("target", "frame"), f"a goal frame needs an articulated leader; `{leader.name}` is rigid")
-            from ardoise.sim.model.humanoid import PHYSICAL_MODELS
-            from ardoise.sim.model.models import build
-
             if leader.shape.model in PHYSICAL_MODELS:
                 return  # its frames include the launch file's tools: the physics world checks the name
             frames = build(leader.shape.model).frames

@@ -14,14 +14,21 @@ from __future__ import annotations
 
 import math
 import threading
-from collections.abc import Hashable, Iterable, Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
-from typing import NamedTuple
+from typing import TYPE_CHECKING, Generic, NamedTuple, TypeVar
 
 import numpy as np
+from numpy.typing import NDArray
 
 from ardoise.bus import messages as m
 from ardoise.spec import limits
+
+if TYPE_CHECKING:
+    from _typeshed import SupportsRichComparison  # typeshed's own: no module at run time
+
+T = TypeVar("T", bound="SupportsRichComparison")  # a barrier item: hashable, and ordered (``Barrier.waiting`` is sorted)
+Item = tuple[str, int]  # the master's barrier items: (agent or "device:<name>", tick)
 
 
 def due_agents(tick: int, order: Sequence[str], control: m.ControlState) -> list[str]:
@@ -36,7 +43,7 @@ def due_agents(tick: int, order: Sequence[str], control: m.ControlState) -> list
     return due
 
 
-def clip_norm(v: Sequence[float], limit: float = 1.0) -> np.ndarray:
+def clip_norm(v: Sequence[float], limit: float = 1.0) -> NDArray[np.float64]:
     """``v`` scaled down, if needed, to norm ``limit``."""
     a = np.asarray(v, dtype=np.float64)
     n = math.sqrt(float(a @ a))
@@ -47,8 +54,8 @@ def clip_norm(v: Sequence[float], limit: float = 1.0) -> np.ndarray:
 class Displacement:
     """Absolute displacement of one body: translation [m], rotation vector [rad]."""
 
-    translation: np.ndarray
-    rotation: np.ndarray
+    translation: NDArray[np.float64]  # [m]
+    rotation: NDArray[np.float64]  # [rad]
 
 
 @dataclass(frozen=True)
@@ -66,7 +73,7 @@ def _clipped_joints(delta: m.JointMotion, scale: float) -> dict[str, float]:
 
 def combine(contributions: Iterable[m.Contribution], control: m.ControlState) -> dict[str, Displacement | JointDisplacement]:
     """Sum the normalised requests of ``contributions``, in the order given, per written key."""
-    acc: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    acc: dict[str, tuple[NDArray[np.float64], NDArray[np.float64]]] = {}
     joints: dict[str, dict[str, float]] = {}
     for c in contributions:
         for key, delta in c.deltas.items():
@@ -131,7 +138,7 @@ def apply_request(control: m.ControlState, req: m.ControlRequest, tick: int) -> 
     return Requested(m.ControlState(tick=tick, delta_pos=dp, delta_or=do, agents=agents, guides=guides), "")
 
 
-class Barrier:
+class Barrier(Generic[T]):
     """What the master still waits for at the current tick.
 
     Items are hashable, e.g. ``(agent, tick)`` or ``("device:<name>", tick)``;
@@ -141,13 +148,13 @@ class Barrier:
 
     def __init__(self) -> None:
         self._lock = threading.Lock()
-        self._waiting: set[str] = set()
+        self._waiting: set[T] = set()
 
-    def arm(self, items: Iterable[Hashable]) -> None:
+    def arm(self, items: Iterable[T]) -> None:
         with self._lock:
             self._waiting = set(items)
 
-    def arrive(self, item: Hashable) -> bool:
+    def arrive(self, item: T) -> bool:
         """Mark ``item`` in; True if the set is now complete because of it."""
         with self._lock:
             if item in self._waiting:
@@ -160,7 +167,7 @@ class Barrier:
             return not self._waiting
 
     @property
-    def waiting(self) -> list:
+    def waiting(self) -> list[T]:
         with self._lock:
             return sorted(self._waiting)
 

@@ -15,6 +15,7 @@ import numpy as np
 from ardoise.bus import keys
 from ardoise.bus import messages as m
 from ardoise.sim.geometry.collision import CollisionWorld
+from ardoise.sim.geometry.sightline import Sightline
 from ardoise.sim.geometry.skin import SkinCollision
 from ardoise.sim.model.articulation import Articulation
 from ardoise.sim.model.models import of as model_of
@@ -171,8 +172,6 @@ class World(WorldModel):
         if art is None:
             return []
         if self._sightline is None:
-            from ardoise.sim.geometry.sightline import Sightline
-
             self._sightline = Sightline(self.scene)
         eye = art.body.sight(art.q).position
         poses = {n: self.pose(n) for n in self._position}

@@ -9,10 +9,10 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Mapping
-from typing import Any
 
 from ardoise.bus import keys
 from ardoise.bus import messages as m
+from ardoise.sim.tick import Displacement, JointDisplacement
 
 
 class WorldModel(ABC):
@@ -23,7 +23,7 @@ class WorldModel(ABC):
     version: int
 
     @abstractmethod
-    def apply(self, displacements: Mapping[str, Any]) -> list[str]:
+    def apply(self, displacements: Mapping[str, Displacement | JointDisplacement]) -> list[str]:
         """Apply one tick's combined, normalised displacements (translations [m], rotation
         vectors [rad], joint increments [rad]); returns the keys that moved no body."""
 
@@ -44,7 +44,7 @@ class WorldModel(ABC):
     def collision_status(self, tick: int) -> m.Collision:
         """Contacts, clearance [m] and penetration [m] as of ``tick``."""
 
-    def extra_state(self, tick: int) -> list[tuple[keys.Key, m.Message]]:
+    def extra_state(self, tick: int) -> list[tuple[keys.Key[m.Message], m.Message]]:
         """Further blackboard values this kind of world publishes (the physics mode's state)."""
         return []
 
@@ -56,9 +56,9 @@ class WorldModel(ABC):
     def outcome(self, ticks: int) -> m.Outcome:
         """The run's outcome after ``ticks`` ticks."""
 
-    def published(self, tick: int) -> list[tuple[keys.Key, m.Message]]:
+    def published(self, tick: int) -> list[tuple[keys.Key[m.Message], m.Message]]:
         """The blackboard values of ``tick``, in the order the master publishes them."""
-        out: list[tuple[keys.Key, m.Message]] = [(keys.POSES, self.poses(tick))]
+        out: list[tuple[keys.Key[m.Message], m.Message]] = [(keys.POSES, self.poses(tick))]
         joints = self.joints(tick)
         if joints is not None:
             out.append((keys.JOINTS, joints))

@@ -17,6 +17,7 @@ import numpy as np
 from ardoise.bus import messages as m
 from ardoise.errors import InvalidParameter
 from ardoise.sim.geometry.sightline import SEGMENT_RADIUS_M, TARGET_MARGIN_M, Sightline
+from ardoise.sim.model.manikin import Manikin
 from ardoise.sim.model.models import MODELS
 from ardoise.sim.model.models import of as model_of
 from ardoise.sim.model.rotations import angle_between_quats
@@ -198,8 +199,6 @@ def articulated(scene: m.Scene, joints: Changes, ticks: np.ndarray, notes: list[
         dev = deg[known] - neutral
         names = model.names[h]
         at_limit = (np.abs(deg[known] - lower) <= _AT_LIMIT_DEG) | (np.abs(deg[known] - upper) <= _AT_LIMIT_DEG)
-        from ardoise.sim.model.manikin import Manikin
-
         manikin = isinstance(model, Manikin)  # the human, with or without a carried object
         score, neck = _neck(joints, rows, ticks) if manikin else (None, None)
         if not manikin:

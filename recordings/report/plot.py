@@ -9,6 +9,7 @@ it was published at to the next one, so series are drawn as steps.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import matplotlib
 
@@ -18,7 +19,9 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from ardoise.recordings.report.measures import RULA_NECK_HIGH
-from ardoise.recordings.report.scenario import Report
+
+if TYPE_CHECKING:  # annotations only: scenario imports this module for its figure
+    from ardoise.recordings.report.scenario import Report
 
 _COLOURS = ("tab:blue", "tab:orange", "tab:green")
 _STEPS = "steps-post"

@@ -136,7 +136,7 @@ def load(path: str | Path) -> Recording:
 def write(path: str | Path, out_dir: str | Path | None = None, wall_s: float | None = None, wall_source: str | None = None, fov_half_angle_deg: float = FOV_HALF_ANGLE_DEG) -> ReportFiles:
     """Report on the recording at ``path``: ``<stem>.report.json`` and ``<stem>.report.png``
     in ``out_dir`` (default: beside the recording)."""
-    from ardoise.recordings.report.plot import plot
+    from ardoise.recordings.report.plot import plot  # optional heavy: matplotlib (~300 ms) for the figure only; load() and report() do without
 
     p = Path(path)
     rep = report(load(p), wall_s=wall_s, wall_source=wall_source, fov_half_angle_deg=fov_half_angle_deg)

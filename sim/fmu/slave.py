@@ -24,11 +24,12 @@ import shutil
 import sys
 import tempfile
 import zipfile
+from ctypes import byref
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ardoise.errors import ArdoiseError
+from ardoise.errors import ArdoiseError, require
 
 REAL = ("Real", "Float64")  # FMI 2.0, FMI 3.0
 INTEGER = ("Integer", "Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32", "Int64", "UInt64")
@@ -85,7 +86,7 @@ class Description:
 
 def _platform() -> tuple[str, str, str]:
     """(FMI 2.0 platform folder, FMI 3.0 platform tuple, shared library suffix) of this machine."""
-    import fmpy
+    fmpy = require("fmpy", "running an FMU (fmus: in the launch file)")
 
     return fmpy.platform, fmpy.platform_tuple, fmpy.sharedLibraryExtension
 
@@ -107,8 +108,7 @@ def describe(path: str | Path) -> Description:
         names = z.namelist()
     if "modelDescription.xml" not in names:
         raise FmuError(f"{p}: not an FMU (the archive has no modelDescription.xml)")
-    from fmpy import read_model_description
-
+    read_model_description = require("fmpy", "running an FMU (fmus: in the launch file)").read_model_description
     try:
         md = read_model_description(str(p))
     except Exception as exc:  # noqa: BLE001 - fmpy raises plain Exceptions
@@ -213,7 +213,7 @@ class Slave:
         problems = mapping_problems(desc, inputs, outputs, parameters)
         if problems:
             raise FmuError(problems[0][1])
-        import fmpy
+        fmpy = require("fmpy", "running an FMU (fmus: in the launch file)")
 
         self.desc, self.step_s, self.substeps = desc, float(step_s), int(substeps)
         self.instance_name = instance_name
@@ -238,9 +238,7 @@ class Slave:
         d = self.desc
         kwargs = {"guid": d.token, "unzipDirectory": self._dir, "modelIdentifier": d.model_identifier, "instanceName": instance_name}
         if d.major == 2:
-            from ctypes import byref
-
-            from fmpy import calloc, fmi2, free
+            from fmpy import calloc, fmi2, free  # optional (the fmu extra): only a run with FMUs needs fmpy
 
             self.fmu = self._call("loading the binary", lambda: fmi2.FMU2Slave(**kwargs))
             cb = fmi2.fmi2CallbackFunctions()
@@ -248,7 +246,7 @@ class Slave:
             cb.allocateMemory = fmi2.fmi2CallbackAllocateMemoryTYPE(calloc)
             cb.freeMemory = fmi2.fmi2CallbackFreeMemoryTYPE(free)
             try:
-                from fmpy.logging import addLoggerProxy
+                from fmpy.logging import addLoggerProxy  # optional (the fmu extra): only a run with FMUs needs fmpy
 
                 addLoggerProxy(byref(cb))  # formats the FMU's printf-style messages
             except Exception:  # noqa: BLE001 - messages then arrive unformatted
@@ -260,7 +258,7 @@ class Slave:
             self._call("fmi2EnterInitializationMode", self.fmu.enterInitializationMode)
             self._call("fmi2ExitInitializationMode", self.fmu.exitInitializationMode)
         else:
-            from fmpy import fmi3
+            from fmpy import fmi3  # optional (the fmu extra): only a run with FMUs needs fmpy
 
             self.fmu = self._call("loading the binary", lambda: fmi3.FMU3Slave(**kwargs))
             self._call("fmi3InstantiateCoSimulation", lambda: self.fmu.instantiate(logMessage=lambda env, status, cat, msg: self._log(status, msg)))

@@ -25,6 +25,8 @@ from typing import BinaryIO
 
 import msgspec
 
+from ardoise.sim.fmu.slave import FmuError, Slave, describe
+
 Param = float | int | bool
 
 
@@ -91,8 +93,6 @@ def _read_frame(stream: BinaryIO) -> bytes | None:
 
 def serve(inp: BinaryIO, out: BinaryIO) -> int:
     """Answer requests until ``Close`` or the end of ``inp``."""
-    from ardoise.sim.fmu.slave import FmuError, Slave, describe
-
     slave: Slave | None = None
 
     def answer(msg: msgspec.Struct) -> None:

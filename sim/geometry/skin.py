@@ -18,9 +18,10 @@ import fcl
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ardoise.bus.messages import Articulated, Cylinder, Pose, Scene
+from ardoise.bus.messages import Articulated, Box, Cylinder, Mesh, Pose, Scene, Sphere
 from ardoise.sim.geometry.collision import CollisionMeasure, fcl_geometry, fcl_transform, pair_distance, summarise
 from ardoise.sim.model.kinematics import KinematicBody
+from ardoise.sim.model.rotations import quat_to_matrix
 
 
 class SkinCollision:
@@ -136,9 +137,6 @@ def _part_radius(geometry) -> float:  # type: ignore[no-untyped-def]
 def _bound(shape, pose):  # type: ignore[no-untyped-def]
     """A function giving, for points (n, 3), lower bounds of their distances to the obstacle [m]:
     exact for a box (each point clamped into it), through a bounding sphere otherwise."""
-    from ardoise.bus.messages import Box, Mesh, Sphere
-    from ardoise.sim.model.rotations import quat_to_matrix
-
     centre = np.asarray(pose.position, float)
     rotation = quat_to_matrix(pose.orientation)
     if isinstance(shape, Box):

@@ -26,8 +26,10 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from ardoise.bus import messages as m
 from ardoise.errors import InvalidParameter
 from ardoise.sim.model.humanoid import Capsule, Humanoid, segment_distance
+from ardoise.sim.model.rotations import quat_to_matrix
 from ardoise.sim.physics.constraints import Box, Contact, HalfSpace, Obstacle, SelfContact
 
 FloatArray = NDArray[np.float64]
@@ -241,9 +243,6 @@ def _fallback_normal(Ma: pin.SE3, Mb: pin.SE3) -> FloatArray:
 
 def obstacles_of(scene_bodies: Sequence[object], names: Sequence[str] | None) -> list[tuple[str, Obstacle]]:
     """The scene's static boxes (all of them, or those ``names``) as constraint obstacles."""
-    from ardoise.bus import messages as m
-    from ardoise.sim.model.rotations import quat_to_matrix
-
     out: list[tuple[str, Obstacle]] = []
     bodies = {b.name: b for b in scene_bodies}  # type: ignore[attr-defined]
     wanted = list(names) if names is not None else [b.name for b in scene_bodies if b.static and isinstance(b.shape, m.Box)]  # type: ignore[attr-defined]

@@ -33,6 +33,8 @@ import pinocchio as pin
 from numpy.typing import ArrayLike, NDArray
 
 from ardoise.errors import InvalidParameter
+from ardoise.sim.model.kinematics import robots_dir
+from ardoise.sim.model.manikin import HUMAN_URDF, SOLE_BELOW_ANKLE_M, Manikin
 
 FloatArray = NDArray[np.float64]
 PHYSICAL_MODELS = ("humanoid", "sample_humanoid")
@@ -214,9 +216,6 @@ def add_tool(h: Humanoid, tool: Tool) -> Humanoid:
 
 
 def _human() -> Humanoid:
-    from ardoise.sim.model.kinematics import robots_dir
-    from ardoise.sim.model.manikin import HUMAN_URDF, SOLE_BELOW_ANKLE_M, Manikin
-
     model = pin.buildModelFromUrdf(str(robots_dir() / HUMAN_URDF), pin.JointModelFreeFlyer())
     model.name = "humanoid"
     legs = [model.jointPlacements[model.getJointId(f"left_{j}")].translation[1] for j in ("hip_Z", "knee_Z", "ankle_Z")]

@@ -10,6 +10,8 @@ from functools import cache
 
 from ardoise.errors import InvalidParameter
 from ardoise.sim.model.kinematics import KinematicBody
+from ardoise.sim.model.manikin import OXYGEN_BOTTLE, HeadLimits, Manikin
+from ardoise.sim.model.robot import MobileManipulator
 
 MODELS = ("manikin", "manikin_bottle", "mobile_manipulator")
 
@@ -23,13 +25,9 @@ def build(name: str, head_limits_deg: tuple[float, float, float, float] | None =
     if head_limits_deg is not None and not name.startswith("manikin"):
         raise InvalidParameter(f"head limits apply to the manikin models, not to {name!r}")
     if name in ("manikin", "manikin_bottle"):  # manikin_bottle: holding an oxygen bottle in its right hand
-        from ardoise.sim.model.manikin import OXYGEN_BOTTLE, HeadLimits, Manikin
-
         limits = HeadLimits.from_degrees(*head_limits_deg) if head_limits_deg is not None else None
         return Manikin(head_limits=limits, carry=OXYGEN_BOTTLE if name == "manikin_bottle" else None)
     if name == "mobile_manipulator":
-        from ardoise.sim.model.robot import MobileManipulator
-
         return MobileManipulator()
     raise InvalidParameter(f"unknown articulated model {name!r}; expected one of {', '.join(MODELS)}")
 

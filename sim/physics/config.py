@@ -19,12 +19,13 @@ import pinocchio as pin
 from ardoise.bus import messages as m
 from ardoise.errors import InvalidParameter, SpecError
 from ardoise.sim.geometry.skin_contacts import obstacles_of
-from ardoise.sim.model.humanoid import Humanoid, Tool, build_humanoid
+from ardoise.sim.model.humanoid import PHYSICAL_MODELS, Humanoid, Tool, build_humanoid
 from ardoise.sim.model.rotations import quat_to_matrix
 from ardoise.sim.physics.control import ControlPoint, FeasibilityCheck
 from ardoise.sim.physics.engine import PhysicsEngine
 from ardoise.sim.physics.guides import OrientationGuide, PrismaticGuide
 from ardoise.sim.physics.retarget import Binding
+from ardoise.sim.scene import read_scene
 from ardoise.spec.physics import GuideEntry, PhysicsEntry, substeps
 
 ErrorAt = Callable[[tuple, str], Exception]
@@ -83,8 +84,6 @@ def check_model(physics: PhysicsEntry, model: str, err: ErrorAt) -> Humanoid:
 
 def check_launch(physics: PhysicsEntry, scene_path: str, err: ErrorAt) -> None:
     """A launch file's physics section against its scene: the body, its model, every name."""
-    from ardoise.sim.scene import read_scene
-
     scene = read_scene(scene_path).scene
     try:
         body = body_of(physics, scene)
@@ -99,8 +98,6 @@ def check_launch(physics: PhysicsEntry, scene_path: str, err: ErrorAt) -> None:
 
 def body_of(physics: PhysicsEntry, scene: m.Scene) -> m.Body:
     """The scene body that is the physical manikin."""
-    from ardoise.sim.model.humanoid import PHYSICAL_MODELS
-
     name = physics.body or scene.leader
     body = next((b for b in scene.bodies if b.name == name), None)
     if body is None or not isinstance(body.shape, m.Articulated) or body.shape.model not in PHYSICAL_MODELS:

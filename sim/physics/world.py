@@ -25,6 +25,7 @@ import pinocchio as pin
 from ardoise.bus import codec, keys
 from ardoise.bus import messages as m
 from ardoise.bus import physics_messages as pm
+from ardoise.sim.model.rotations import quat_to_matrix
 from ardoise.sim.physics.config import Guide, setup
 from ardoise.sim.physics.control import Feasibility
 from ardoise.sim.physics.engine import StepResult
@@ -200,8 +201,6 @@ class PhysicsWorld(WorldModel):
         frame = self.setup.humanoid.frame(t.frame) if t.frame else self.setup.bindings[0].frame
         M = self.engine.frames(self.state.q).oMf[self._model.getFrameId(frame)]
         d = float(np.linalg.norm(M.translation - np.array(t.pose.position)))
-        from ardoise.sim.model.rotations import quat_to_matrix
-
         return d, _angle_of(M.rotation, quat_to_matrix(t.pose.orientation))
 
     def reached(self) -> bool:

@@ -141,7 +141,7 @@ def test_open_hid_without_hidapi(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setitem(sys.modules, "hid", None)  # makes `import hid` raise ImportError
     with pytest.raises(DeviceUnavailable) as info:
         open_hid()
-    assert str(info.value).startswith("hidapi is not installed: pip install hidapi")
+    assert str(info.value).startswith("hidapi is not installed: pip install 'ardoise[devices]'")
 
 
 class FakeHidDevice:

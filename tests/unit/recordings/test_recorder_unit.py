@@ -518,3 +518,67 @@ def test_shared_state_from_another_writer_is_a_rejection(tmp_path: Path) -> None
     assert r.topic("world/poses") == []
     rej = [json.loads(x.payload) for x in r.topic("diag/rejected/recorder")]
     assert rej[0]["writer"] == "intruder" and "a message written by sim" in rej[0]["expected"]
+
+
+# --- what the recorder refuses (issue 13: nobody can forge or poison the recording) ------------------------------
+
+
+def rejections(path: Path) -> list[dict]:
+    return [json.loads(r.payload) for r in read(path).records if r.topic == "diag/rejected/recorder"]
+
+
+def test_a_copy_of_a_deterministic_message_is_refused_not_recorded(tmp_path: Path) -> None:
+    """The sim writes each deterministic key once a tick, in order: a re-published copy is a rejection, not data."""
+    runs = batches()
+    copy = next(i for i in runs[1] if i[0] == keys.POSES.name)
+    items = [i for b in runs[:3] for i in b] + [copy] + [i for b in runs[3:] for i in b]
+    path = tmp_path / "r.mcap"
+    record(path, items)
+    clean = tmp_path / "clean.mcap"
+    record(clean, [i for b in batches() for i in b])
+    assert [r for r in sequence(path) if r[0] != "diag/rejected/recorder"] == sequence(clean)
+    [rej] = rejections(path)
+    assert (rej["key"], rej["writer"], rej["expected"], rej["got"]) == ("world/poses", "sim", "tick > 2 (the sim writes world/poses once a tick, in order)", "tick 1: a copy")
+
+
+def test_writers_that_do_not_authenticate_are_refused(tmp_path: Path) -> None:
+    """A journal, a state value or an acknowledgement claimed by a writer the bus could not authenticate is refused."""
+    forged = [
+        item(keys.POSES, m.Poses(tick=9, poses={}), writer="sim (unauthenticated)"),
+        item(keys.JOURNAL, m.Journal(tick=0, entries=[], seq=0), writer="sim (unauthenticated)"),
+        item(keys.STALL, m.Stall(tick=1, waiting_for=["x"], waited_s=1.0), writer="intruder (unauthenticated)"),
+    ]
+    path = tmp_path / "r.mcap"
+    record(path, forged + [i for b in batches() for i in b])
+    got = [(r["key"], r["expected"]) for r in rejections(path)]
+    assert got == [
+        ("world/poses", "a message written by sim (the only writer of world/poses)"),
+        ("tick/journal", "a message written by sim (the only writer of tick/journal)"),
+        ("diag/stall", "a message written by sim (the only writer of diag/stall)"),
+    ]
+    assert not read(path).topic("diag/stall")
+
+
+def test_a_journal_far_ahead_of_the_last_is_refused_not_held(tmp_path: Path) -> None:
+    """A journal seq past the window would make the recorder skip the real ones: it is refused, and nothing is skipped."""
+    from ardoise.bus import windows
+
+    far = m.Journal(tick=0, entries=[], seq=windows.JOURNAL_AHEAD)  # the first expected is 0
+    path = tmp_path / "r.mcap"
+    summary, _ = record(path, [item(keys.JOURNAL, far)] + [i for b in batches() for i in b])
+    assert summary["complete"] == "true" and summary["dropped_total"] == "0"
+    [rej] = rejections(path)
+    assert (rej["expected"], rej["got"]) == (f"a journal seq in 0..{windows.JOURNAL_AHEAD - 1}", f"seq {windows.JOURNAL_AHEAD}")
+
+
+def test_a_device_sample_is_recorded_once_in_order(tmp_path: Path) -> None:
+    """The same sample again (a lockstep device's answer to a tick sent again) is silent; an older one is a refused copy."""
+    def sample(seq: int) -> Item:
+        s = m.DeviceSample(tick=seq, device="pad", seq=seq, device_time_ns=0, received_ns=0, translation=(0.0, 0.0, 0.0), rotation=(0.0, 0.0, 0.0))
+        return item(keys.DEVICE("pad"), s, writer="pad")
+
+    path = tmp_path / "r.mcap"
+    record(path, [sample(1), sample(2), sample(2), sample(1)] + [i for b in batches() for i in b])
+    assert [json.loads(r.payload)["seq"] for r in read(path).topic("device/pad/sample")] == [1, 2]
+    [rej] = rejections(path)
+    assert (rej["key"], rej["got"]) == ("device/pad/sample", "seq 1: a copy")
