@@ -2,15 +2,19 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Mapping, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ardoise.agents.base import Contribution
+from ardoise.agents.base import Contribution, Snapshot
 from ardoise.bus import keys
 from ardoise.bus import messages as m
 from ardoise.bus.keys import Key
 from ardoise.sim.model.rotations import quat_conjugate, quat_multiply
+
+if TYPE_CHECKING:
+    from ardoise.sim.model.kinematics import KinematicBody
 
 _SMALL = 1e-12
 
@@ -38,7 +42,7 @@ def rotation_error(current: tuple, target: tuple) -> np.ndarray:
     return q[:3] / s * angle
 
 
-def joints_of(snapshot, body: str) -> np.ndarray | None:  # type: ignore[no-untyped-def]
+def joints_of(snapshot: Snapshot, body: str) -> np.ndarray | None:
     """The joint vector of articulated ``body`` at this tick, or None before it is published."""
     joints = snapshot[keys.JOINTS] if keys.JOINTS in snapshot else None
     if joints is None or body not in joints.positions:
@@ -46,7 +50,7 @@ def joints_of(snapshot, body: str) -> np.ndarray | None:  # type: ignore[no-unty
     return np.asarray(joints.positions[body], float)
 
 
-def joint_request(body: str, names: Sequence[str], deltas: np.ndarray, delta_or: float):  # type: ignore[no-untyped-def]
+def joint_request(body: str, names: Sequence[str], deltas: np.ndarray, delta_or: float) -> Contribution:
     """A contribution asking joints ``names`` of ``body`` to move by ``deltas`` [rad], in Δ_or units."""
     motion = m.JointMotion(deltas={n: float(v) for n, v in zip(names, np.asarray(deltas, float) / delta_or)})
     return Contribution({keys.JOINT_MOTION(body): motion})
@@ -67,13 +71,13 @@ def toward(error: np.ndarray, delta: float, gain: float) -> tuple[float, float, 
 FdVariable = tuple[int, float, bool]  # (index in q, finite-difference step, is it a length)
 
 
-def trunk_variables(model, step_m: float, step_rad: float) -> list[FdVariable]:  # type: ignore[no-untyped-def]
+def trunk_variables(model: KinematicBody, step_m: float, step_rad: float) -> list[FdVariable]:
     """The planar trunk's (x, y, θ) as finite-difference variables."""
     trunk = model.trunk_index.start
     return [(trunk, step_m, True), (trunk + 1, step_m, True), (trunk + 2, step_rad, False)]
 
 
-def delta_descent(variables: Sequence[FdVariable], difference, delta_pos: float, delta_or: float) -> np.ndarray:  # type: ignore[no-untyped-def]
+def delta_descent(variables: Sequence[FdVariable], difference: Callable[[int, int, float], float], delta_pos: float, delta_or: float) -> np.ndarray:
     """−∇c in Δ units (the cost's change for one Δ_pos on a length, one Δ_or on an angle), by
     central differences: ``difference(k, i, h)`` is c(q + h e_i) − c(q − h e_i) for variable k."""
     v = np.zeros(len(variables))
@@ -83,16 +87,14 @@ def delta_descent(variables: Sequence[FdVariable], difference, delta_pos: float,
     return v
 
 
-def planar_request(  # type: ignore[no-untyped-def]
-    motion: Key, v: np.ndarray, weight: float, joints: Key | None = None, names: Sequence[str] = (), memo: dict | None = None
-):
+def planar_request(motion: Key[m.Motion], v: np.ndarray, weight: float, joints: Key[m.JointMotion] | None = None, names: Sequence[str] = (), memo: Mapping[str, float] | None = None) -> Contribution:
     """A contribution moving the trunk by v[:3] (x, y in Δ_pos, θ in Δ_or) and ``names`` by v[3:]
     (Δ_or), scaled to norm ``weight``; only the ``memo`` when v is zero."""
     n = float(np.linalg.norm(v))
     if n == 0.0:
         return Contribution(memo=memo)
     v = v * (weight / n)
-    values: dict = {motion: m.Motion(translation=(float(v[0]), float(v[1]), 0.0), rotation=(0.0, 0.0, float(v[2])))}
+    values: dict[Key[m.Delta], m.Delta] = {motion: m.Motion(translation=(float(v[0]), float(v[1]), 0.0), rotation=(0.0, 0.0, float(v[2])))}
     if joints is not None:
         values[joints] = m.JointMotion(deltas={name: float(d) for name, d in zip(names, v[3:])})
     return Contribution(values, memo=memo)

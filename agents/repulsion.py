@@ -29,6 +29,7 @@ from ardoise.bus import messages as m
 from ardoise.errors import InvalidParameter
 from ardoise.sim.geometry.collision import CollisionWorld
 from ardoise.sim.geometry.skin import SkinCollision
+from ardoise.sim.model.kinematics import KinematicBody
 from ardoise.sim.model.models import build
 from ardoise.sim.model.rotations import quat_to_matrix, rotvec_to_matrix
 
@@ -127,14 +128,14 @@ class Repulsion:
         joints = keys.JOINT_MOTION(body.name) if self.joints else None
         return planar_request(keys.LEADER_MOTION, v, self.gain * min(4.0, c / self.margin_m), joints, self.joints)
 
-    def _moved(self, model, index: int) -> list[int]:  # type: ignore[no-untyped-def]
+    def _moved(self, model: KinematicBody, index: int) -> list[int]:
         """The skin parts joint coordinate ``index`` moves (a cache of a pure function of the model)."""
         key = (id(model), index)
         if key not in self._moved_cache:
             self._moved_cache[key] = model.parts_moved_by(index)
         return self._moved_cache[key]
 
-    def _variables(self, model) -> list[tuple[int, float, bool]]:  # type: ignore[no-untyped-def]
+    def _variables(self, model: KinematicBody) -> list[tuple[int, float, bool]]:
         """(index in q, finite-difference step, is it a length) of the trunk and the named joints."""
         out = trunk_variables(model, self.step_m, self.step_rad)
         index = {name: i for i, name in enumerate(model.names)}

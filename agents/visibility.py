@@ -23,6 +23,7 @@ the target is seen with room around it.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import fcl
 import numpy as np
@@ -37,6 +38,7 @@ from ardoise.sim.model.models import build
 
 MEMO = "cone_rad"  # the memo entry holding ε_c [rad]
 _Z = np.array([0.0, 0.0, 1.0])
+Obstacle = tuple[str, fcl.CollisionObject, bool, bool]  # (name, placed object, is it a surface mesh, is it a cylinder)
 
 
 def cone_transform(eye: np.ndarray, target: np.ndarray, stop_m: float) -> tuple[float, fcl.Transform] | None:
@@ -92,10 +94,10 @@ class Visibility:
         self._head_names = [self.model.names[i] for i, _h, _l in self._vars[3:]]
         self.writes = (keys.MOTION(body), keys.JOINT_MOTION(body)) if head else (keys.MOTION(body),)
         self._scene: m.Scene | None = None
-        self._obstacles: list[tuple[str, fcl.CollisionObject, bool, bool]] = []
+        self._obstacles: list[Obstacle] = []
 
     # -- geometry -----------------------------------------------------------------------
-    def _obstacles_of(self, scene: m.Scene, poses: m.Poses) -> list[tuple[str, fcl.CollisionObject, bool, bool]]:
+    def _obstacles_of(self, scene: m.Scene, poses: m.Poses) -> list[Obstacle]:
         if self._scene is not scene and self._scene != scene:  # a cache of a pure function of the scene
             self._obstacles = []
             for b in scene.bodies:
@@ -111,7 +113,7 @@ class Visibility:
                 obj.setTransform(fcl_transform(pose))
         return self._obstacles
 
-    def distances(self, q: np.ndarray, target: np.ndarray, half_angle: float, obstacles, exact: bool = True) -> list[float]:  # type: ignore[no-untyped-def]
+    def distances(self, q: np.ndarray, target: np.ndarray, half_angle: float, obstacles: Sequence[Obstacle], exact: bool = True) -> list[float]:
         """Signed distance from the cone at ``q`` to each of ``obstacles`` [m] (inf: no cone).
 
         ``exact=False`` takes one GJK call per pair, which may overestimate a clearance
@@ -124,7 +126,7 @@ class Visibility:
         cone = fcl.CollisionObject(fcl.Cone(max(length * math.tan(half_angle), 1e-4), length), tf)
         return [pair_distance(cone, obj, surface, exact)[0] for _name, obj, surface, _curved in obstacles]
 
-    def cone_cost(self, q: np.ndarray, target: np.ndarray, half_angle: float, obstacles, exact: bool = True) -> float:  # type: ignore[no-untyped-def]
+    def cone_cost(self, q: np.ndarray, target: np.ndarray, half_angle: float, obstacles: Sequence[Obstacle], exact: bool = True) -> float:
         """Σ over ``obstacles`` of max(0, margin − signed distance to the cone) [m]."""
         return sum(max(0.0, self.margin_m - s) for s in self.distances(q, target, half_angle, obstacles, exact))
 

@@ -16,8 +16,10 @@ import os
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
 import msgspec
 
@@ -287,16 +289,16 @@ def _seed(text: str) -> int:
     return value
 
 
-def _number(name: str, lo: float | None = None, hi: float | None = None, **kw):  # type: ignore[no-untyped-def]
+def _number(name: str, lo: float | None = None, hi: float | None = None, **kw: Any) -> Callable[[str], float | int]:  # kw: limits.Range's other fields
     """An argparse type: a number in a range of core/spec/limits.py (``name``), or in ``lo``..``hi``;
     a refusal says what was expected and what arrived, on one line."""
     r = getattr(limits, name) if lo is None else limits.Range(lo, hi, **kw)
 
     def parse(text: str) -> float | int:
         try:
-            value: float | int = int(text) if r.integer else float(text)
+            value: float | int | None = int(text) if r.integer else float(text)
         except ValueError:
-            value = None  # type: ignore[assignment]
+            value = None
         if value is None or r.problem(value):
             raise argparse.ArgumentTypeError(f"expected {r.describe()}, got {text!r}")
         return value

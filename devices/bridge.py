@@ -21,7 +21,7 @@ import logging
 import threading
 import time
 from collections.abc import Callable
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import msgspec
 
@@ -29,6 +29,9 @@ from ardoise.bus import keys, windows
 from ardoise.bus import messages as m
 from ardoise.bus.blackboard import Bus
 from ardoise.errors import ArdoiseError, DecodeError
+
+if TYPE_CHECKING:
+    from typing_extensions import TypeIs  # typing.TypeIs is Python 3.13's
 
 log = logging.getLogger(__name__)
 
@@ -56,6 +59,11 @@ class Live(Protocol):
 
 
 Action = Callable[[int], m.ControlRequest | None]  # button index -> request (on press)
+
+
+def _is_player(source: Player | Live) -> TypeIs[Player]:
+    """A player answers for any tick (``for_tick``); a live source does not."""
+    return hasattr(source, "for_tick")
 
 
 class DeviceBridge:
@@ -118,21 +126,22 @@ class DeviceBridge:
             self.done.set()
             return
         if self.lockstep:
-            self._publish(self.source.for_tick(self.name, tick.tick, tick.sim_time_ns))  # type: ignore[union-attr]
+            self._publish(self.source.for_tick(self.name, tick.tick, tick.sim_time_ns))  # type: ignore[union-attr]  # lockstep: a player (the launch spec refuses a lockstep live device)
 
     def run(self) -> int:
         self.bus.subscribe(keys.TICK, self._on_tick)
-        if hasattr(self.source, "for_tick"):
+        source = self.source
+        if _is_player(source):
             self.bus.declare_alive()
             if not self.lockstep:
-                self._play_realtime()
+                self._play_realtime(source)
             self.done.wait()
             return 0
-        return self._run_live()
+        return self._run_live(source)
 
-    def _play_realtime(self) -> None:
+    def _play_realtime(self, player: Player) -> None:
         start = time.monotonic_ns()
-        for seq, (offset_ns, make) in enumerate(self.source.timeline(self.name), start=1):  # type: ignore[union-attr]
+        for seq, (offset_ns, make) in enumerate(player.timeline(self.name), start=1):
             due = start + offset_ns
             while not self.done.is_set() and time.monotonic_ns() < due:
                 self.done.wait(max(0.0, (due - time.monotonic_ns()) / 1e9))
@@ -141,8 +150,7 @@ class DeviceBridge:
             self._publish(make(seq, max(self._last_tick, 0)))
 
     # -- live sources -----------------------------------------------------------------------
-    def _run_live(self) -> int:
-        src: Live = self.source  # type: ignore[assignment]
+    def _run_live(self, src: Live) -> int:
         self.bus.declare_alive()
         while not self._ticking.wait(0.5):  # samples before the first tick would go unrecorded
             if self.done.is_set():

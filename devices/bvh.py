@@ -151,11 +151,12 @@ class _Tokens:
         return self.items[self.pos] if self.pos < len(self.items) else (None, self.motion_line)
 
     def next(self, what: str) -> tuple[str, int]:
-        word, line = self.peek()
-        if word is None:
+        if self.pos >= len(self.items):
+            line = self.motion_line
             raise self.error(line, f"expected {what}, got {'MOTION' if line else 'the end of the file'}")
+        word, at = self.items[self.pos]
         self.pos += 1
-        return word, line  # type: ignore[return-value]
+        return word, at
 
     def expect(self, word: str) -> int:
         got, line = self.next(repr(word))

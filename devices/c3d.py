@@ -149,7 +149,8 @@ def _walk_parameters(raw: bytes, start: int, end: int, src: str) -> dict[tuple[s
 
 def _values(params: dict[tuple[str, str], _Param], key: str, dec: bool) -> list[float] | None:
     """The numbers of parameter ``GROUP:NAME``, or None when it is absent or text."""
-    p = params.get(tuple(key.split(":")))  # type: ignore[arg-type]
+    group, _, name = key.partition(":")
+    p = params.get((group, name))
     if p is None or p.kind == -1:
         return None
     if p.kind in (1, 2):

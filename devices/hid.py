@@ -93,7 +93,8 @@ class HidSpaceMouse:
 
     @property
     def axes(self) -> Axes:
-        return tuple(self._axes)  # type: ignore[return-value]
+        a = self._axes
+        return (a[0], a[1], a[2], a[3], a[4], a[5])
 
     @property
     def buttons(self) -> frozenset[int]:

@@ -118,16 +118,13 @@ class Mapping(ABC):
     def control_points(self, clip: MarkerClip | BvhClip, frame: int) -> dict[str, ControlPoint | None]:
         """Every control point at ``frame``; None where all its markers are occluded."""
 
-    def _check(self, clip: object, clip_type: type, available: tuple[str, ...], what: str) -> None:
+    def _check(self, clip: MarkerClip | BvhClip, clip_type: type, available: tuple[str, ...], what: str) -> None:
         if not isinstance(clip, clip_type):
             raise MocapError(f"{self.source}: a {self.kind!r} mapping needs a {clip_type.__name__}, got a {type(clip).__name__}")
         present = set(available)
         missing = [n for names in self.names.values() for n in names if n not in present]
         if missing:
-            raise MocapError(
-                f"{self.source}: {what} missing from {clip.source}: "  # type: ignore[attr-defined]
-                f"{', '.join(dict.fromkeys(missing))}; available: {', '.join(available)}"
-            )
+            raise MocapError(f"{self.source}: {what} missing from {clip.source}: {', '.join(dict.fromkeys(missing))}; available: {', '.join(available)}")
 
     def _position(self, p: NDArray[np.float64]) -> Vec3:
         x, y, z = self.scale * (self.matrix @ p) + self.offset
@@ -147,12 +144,13 @@ class MarkerMapping(Mapping):
     def names(self) -> dict[str, tuple[str, ...]]:
         return dict(self._markers)
 
-    def check(self, clip: MarkerClip) -> None:  # type: ignore[override]
+    def check(self, clip: MarkerClip | BvhClip) -> None:
         """Raise :class:`MocapError` unless ``clip`` is a MarkerClip holding every marker named."""
         self._check(clip, MarkerClip, getattr(clip, "names", ()), "markers")
 
-    def control_points(self, clip: MarkerClip, frame: int) -> dict[str, ControlPoint | None]:  # type: ignore[override]
+    def control_points(self, clip: MarkerClip | BvhClip, frame: int) -> dict[str, ControlPoint | None]:
         self.check(clip)
+        assert isinstance(clip, MarkerClip)  # check() refused any other clip
         positions = clip.frame(frame)
         out: dict[str, ControlPoint | None] = {}
         for point, markers in self._markers.items():
@@ -175,12 +173,13 @@ class JointMapping(Mapping):
     def names(self) -> dict[str, tuple[str, ...]]:
         return {point: (joint,) for point, joint in self._joints.items()}
 
-    def check(self, clip: BvhClip) -> None:  # type: ignore[override]
+    def check(self, clip: MarkerClip | BvhClip) -> None:
         """Raise :class:`MocapError` unless ``clip`` is a BvhClip holding every joint named."""
         self._check(clip, BvhClip, getattr(clip, "names", ()), "joints")
 
-    def control_points(self, clip: BvhClip, frame: int) -> dict[str, ControlPoint | None]:  # type: ignore[override]
+    def control_points(self, clip: MarkerClip | BvhClip, frame: int) -> dict[str, ControlPoint | None]:
         self.check(clip)
+        assert isinstance(clip, BvhClip)  # check() refused any other clip
         poses = clip.forward_kinematics(frame)  # file units; scale applied in _position
         out: dict[str, ControlPoint | None] = {}
         for point, joint in self._joints.items():
@@ -220,7 +219,7 @@ def load_mapping(path: str | Path) -> Mapping:
         if data is None:
             raise MocapError(f"{src}: empty file, expected a mapping with kind: markers or kind: joints")
         _check_points(data, src, lines)
-        spec = convert(data, _MarkersSpec | _JointsSpec, src, lines)  # type: ignore[arg-type]
+        spec = convert(data, _MarkersSpec | _JointsSpec, src, lines)  # type: ignore[arg-type]  # a union of Structs is no type[T]: convert() cannot take a TypeForm
         if not spec.control_points:
             raise spec_error(src, lines, ("control_points",), "expected at least one control point")
         for point, ref in spec.control_points.items():

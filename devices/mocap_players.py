@@ -16,15 +16,15 @@ from collections.abc import Callable
 import numpy as np
 
 from ardoise.bus import messages as m
-from ardoise.devices.bvh import read_bvh
+from ardoise.devices.bvh import BvhClip, read_bvh
 from ardoise.devices.c3d import MarkerClip, read_c3d
-from ardoise.devices.mapping import load_mapping
+from ardoise.devices.mapping import Mapping, load_mapping
 from ardoise.errors import SpecError
 from ardoise.spec.launch import DeviceEntry
 
 
 class MocapPlayer:
-    def __init__(self, clip, mapping=None) -> None:  # type: ignore[no-untyped-def]
+    def __init__(self, clip: MarkerClip | BvhClip, mapping: Mapping | None = None) -> None:
         if mapping is None and not isinstance(clip, MarkerClip):
             raise SpecError(f"{clip.source}: a BVH device needs a mapping file (its positions are in file units; the mapping's scale makes them metres)")
         if mapping is not None:
@@ -42,8 +42,10 @@ class MocapPlayer:
                 else:
                     points[name] = m.MocapPoint(position=cp.position_m, orientation=cp.orientation)
         else:
-            frame = self.clip.frame(i)
-            for name, p in zip(self.clip.names, frame):
+            clip = self.clip
+            assert isinstance(clip, MarkerClip)  # without a mapping, __init__ took a MarkerClip only
+            frame = clip.frame(i)
+            for name, p in zip(clip.names, frame):
                 if np.isnan(p).any():
                     occluded.append(name)
                 else:

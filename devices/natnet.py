@@ -380,7 +380,10 @@ def pack_connect(requested: Version4 = (0, 0, 0, 0), client_name: str = "Ping") 
 def unpack_connect(payload: bytes) -> tuple[str, Version4 | None]:
     """(client name, requested bitstream version or None when the packet is too short to say)."""
     name = payload[:256].split(b"\0", 1)[0].decode("utf-8", errors="replace")
-    return name, (tuple(payload[265:269]) if len(payload) >= 269 else None)  # type: ignore[return-value]
+    if len(payload) < 269:
+        return name, None
+    v = payload[265:269]
+    return name, (v[0], v[1], v[2], v[3])
 
 
 def pack_server_info(info: ServerInfo) -> bytes:
@@ -394,7 +397,7 @@ def unpack_server_info(payload: bytes) -> ServerInfo:
         raise NatNetError(f"truncated NAT_SERVERINFO: expected at least {_SERVER_BASE.size} bytes, {len(payload)} arrived")
     raw = _SERVER_BASE.unpack_from(payload)
     name = raw[0].split(b"\0", 1)[0].decode("utf-8", errors="replace")
-    info = ServerInfo(name, tuple(raw[1:5]), tuple(raw[5:9]))  # type: ignore[arg-type]
+    info = ServerInfo(name, tuple(raw[1:5]), tuple(raw[5:9]))
     if len(payload) >= _SERVER_BASE.size + _SERVER_EXT.size:
         clock, port, multicast, *group = _SERVER_EXT.unpack_from(payload, _SERVER_BASE.size)
         info = ServerInfo(info.app_name, info.app_version, info.natnet_version, clock, port, bool(multicast), socket.inet_ntoa(bytes(group)))

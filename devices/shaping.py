@@ -108,7 +108,7 @@ class Shaping:
             v, d = _clamp(raw[src]), self._dead[i]
             v = 0.0 if abs(v) <= d else math.copysign((abs(v) - d) / (1.0 - d), v)
             out.append(_clamp(sign * self._sens[i] * v) + 0.0)  # + 0.0 turns -0.0 into 0.0
-        return tuple(out)  # type: ignore[return-value]
+        return (out[0], out[1], out[2], out[3], out[4], out[5])
 
     def shape_counts(self, counts: Sequence[int | float]) -> Axes:
         """Raw device counts (spacenavd's motion integers) -> shaped axes in [-1, 1]."""

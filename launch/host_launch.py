@@ -27,7 +27,7 @@ from ardoise.errors import ArdoiseError
 from ardoise.launch import hosts as hosts_mod
 from ardoise.launch import security
 from ardoise.launch.group import Group
-from ardoise.launch.supervision import RunWatch, ask_stop, children_of, result_of, supervise
+from ardoise.launch.supervision import LaunchResult, RunWatch, ask_stop, children_of, result_of, supervise
 from ardoise.spec import launch as launchfile
 
 DISCOVER_S = 60.0  # how long another host waits for the primary's run to appear
@@ -99,7 +99,7 @@ def _run_key(launch: launchfile.Launch) -> str | None:
     return None
 
 
-def run(launch: launchfile.Launch, host: str | None, out_dir: Path, recording: Path | None, quiet: bool, stop_event: threading.Event | None, view: bool, run_id: str | None):  # type: ignore[no-untyped-def]
+def run(launch: launchfile.Launch, host: str | None, out_dir: Path, recording: Path | None, quiet: bool, stop_event: threading.Event | None, view: bool, run_id: str | None) -> LaunchResult:
     spec = launch.spec
     hosts = hosts_mod.hosts_of(spec)
     if host is None:

@@ -27,11 +27,16 @@ import os
 import secrets as _secrets
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ardoise.bus import keys
 from ardoise.errors import SpecError
 from ardoise.launch.access import Access
 from ardoise.spec import launch as launchfile
+
+if TYPE_CHECKING:  # optional at run time (the multihost extra)
+    from cryptography import x509
+    from cryptography.hazmat.primitives.asymmetric import ec
 
 USERS = "users.txt"
 CA = "ca.pem"
@@ -48,14 +53,14 @@ def certs_dir(launch: launchfile.Launch) -> Path:
 
 
 # -- generation -----------------------------------------------------------------------------------
-def _name(common: str):  # type: ignore[no-untyped-def]
+def _name(common: str) -> x509.Name:
     from cryptography import x509  # optional (the multihost extra): only ardoise certs needs cryptography
     from cryptography.x509.oid import NameOID
 
     return x509.Name([x509.NameAttribute(NameOID.ORGANIZATION_NAME, "ardoise"), x509.NameAttribute(NameOID.COMMON_NAME, common)])
 
 
-def _write_key(path: Path, key) -> None:  # type: ignore[no-untyped-def]
+def _write_key(path: Path, key: ec.EllipticCurvePrivateKey) -> None:
     from cryptography.hazmat.primitives import serialization  # optional (the multihost extra): only ardoise certs needs cryptography
 
     data = key.private_bytes(serialization.Encoding.PEM, serialization.PrivateFormat.PKCS8, serialization.NoEncryption())
@@ -63,16 +68,16 @@ def _write_key(path: Path, key) -> None:  # type: ignore[no-untyped-def]
     path.chmod(0o600)
 
 
-def _write_cert(path: Path, cert) -> None:  # type: ignore[no-untyped-def]
+def _write_cert(path: Path, cert: x509.Certificate) -> None:
     from cryptography.hazmat.primitives import serialization  # optional (the multihost extra): only ardoise certs needs cryptography
 
     path.write_bytes(cert.public_bytes(serialization.Encoding.PEM))
 
 
-def _san(address: str):  # type: ignore[no-untyped-def]
+def _san(address: str) -> x509.SubjectAlternativeName:
     from cryptography import x509  # optional (the multihost extra): only ardoise certs needs cryptography
 
-    names: list = [x509.DNSName("localhost"), x509.IPAddress(ipaddress.ip_address("127.0.0.1"))]
+    names: list[x509.GeneralName] = [x509.DNSName("localhost"), x509.IPAddress(ipaddress.ip_address("127.0.0.1"))]
     try:
         names.append(x509.IPAddress(ipaddress.ip_address(address)))
     except ValueError:

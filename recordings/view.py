@@ -320,7 +320,7 @@ def recording_stream(application: str, recording_id: str) -> rr.RecordingStream:
     return rec
 
 
-def from_recording(path, rrd, application: str = "ardoise") -> SceneView:  # type: ignore[no-untyped-def]
+def from_recording(path: str | Path, rrd: str | Path, application: str = "ardoise") -> SceneView:
     """Log every message of recording ``path`` into the ``.rrd`` file ``rrd``; the view, for its counts."""
     r = read(path)
     rec = recording_stream(application, r.run.get("run_id", Path(path).stem))
@@ -335,16 +335,16 @@ def from_recording(path, rrd, application: str = "ardoise") -> SceneView:  # typ
     return view
 
 
-def read_rrd(path) -> dict[str, list[dict[str, list]]]:  # type: ignore[no-untyped-def]
+def read_rrd(path: str | Path) -> dict[str, list[dict[str, list[Any]]]]:
     """An ``.rrd`` read back: per entity path, its chunks as ``{column: values per row}``
     (``tick`` and ``sim_time`` among the columns of temporal chunks; none in static ones)."""
-    out: dict[str, list[dict[str, list]]] = {}
+    out: dict[str, list[dict[str, list[Any]]]] = {}
     for chunk in RrdReader(str(path)).stream().collect().stream():
         out.setdefault(chunk.entity_path, []).append(chunk.to_record_batch().to_pydict())
     return out
 
 
-def column_at(chunks: list[dict[str, list]], column: str) -> dict[int, object]:
+def column_at(chunks: list[dict[str, list[Any]]], column: str) -> dict[int, object]:
     """``{tick: value}`` of ``column`` over an entity's temporal chunks."""
     out: dict[int, object] = {}
     for c in chunks:

@@ -34,12 +34,16 @@ import subprocess
 import sys
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import Protocol
 
 import rerun as rr
+import zenoh
 
 from ardoise.bus import keys, process
 from ardoise.bus.blackboard import Bus
+from ardoise.bus.session import BusConfig
 from ardoise.recordings.view import SceneView, blueprint, recording_stream
 
 log = logging.getLogger("ardoise.view")
@@ -105,7 +109,7 @@ def drain(view: SceneView, buffer: Conflator) -> int:
     return n
 
 
-def query(bus, exprs: list[str], timeout_s: float = QUERY_S) -> list[tuple[str, bytes]]:  # type: ignore[no-untyped-def]
+def query(bus: Bus, exprs: list[str], timeout_s: float = QUERY_S) -> list[tuple[str, bytes]]:
     """The stored values on ``exprs`` (all queries sent before any answer is read), as
     ``(relative name, payload)``; nothing for a key no store holds."""
     return [(name, payload) for name, payload, _writer in bus.query(exprs, timeout_s)]
@@ -116,7 +120,7 @@ class SampleSchedule:
     status each time; the joints while the scene may have an articulated body (not known yet,
     or known to have one); the control state and the agents' memos at most every ``slow_s``."""
 
-    def __init__(self, run_id: str, slow_s: float = SLOW_S, clock=time.monotonic) -> None:  # type: ignore[no-untyped-def]
+    def __init__(self, run_id: str, slow_s: float = SLOW_S, clock: Callable[[], float] = time.monotonic) -> None:
         self.every = [k.expr(run_id) for k in (keys.TICK, keys.POSES, keys.COLLISION)]
         self.joints = keys.JOINTS.expr(run_id)
         self.slow = [keys.CONTROL.expr(run_id), keys.AGENT_MEMO.wildcard(run_id)]
@@ -139,6 +143,20 @@ class SampleSchedule:
         return exprs
 
 
+class Undeclarable(Protocol):
+    """A subscription, undeclared when done with (a zenoh.Subscriber)."""
+
+    def undeclare(self) -> None: ...
+
+
+class Subscribing(Protocol):
+    """What a :class:`ContributionSampler` needs of its bus (a :class:`~ardoise.bus.blackboard.Bus`)."""
+
+    run: str
+
+    def subscription(self, expr: str, callback: Callable[[zenoh.Sample], None]) -> Undeclarable: ...
+
+
 class ContributionSampler:
     """The agents' contributions, sampled: at most ``hz`` times per second it subscribes to
     them, keeps the first of each agent expected (not paused), and once it has them all, or
@@ -147,19 +165,19 @@ class ContributionSampler:
     Declaring a subscriber costs every process of the run a routing update, so the rate is low
     (``CONTRIBUTIONS_HZ``). :meth:`step` never blocks: call it from the view's loop."""
 
-    def __init__(self, bus, buffer: Conflator, hz: float = 1.0, wait_s: float = 0.5, clock=time.monotonic) -> None:  # type: ignore[no-untyped-def]
+    def __init__(self, bus: Subscribing, buffer: Conflator, hz: float = 1.0, wait_s: float = 0.5, clock: Callable[[], float] = time.monotonic) -> None:
         self._bus, self._buffer, self._wait_s, self._clock = bus, buffer, wait_s, clock
         self._period = 1.0 / hz if hz > 0 else float("inf")
         self._expr = keys.CONTRIBUTION.wildcard(bus.run)
         self._head = len(f"{keys.PREFIX}/{bus.run}/")
         self._lock = threading.Lock()
         self._wanted: set[str] = set()  # agents still to sample in the open window
-        self._sub = None
+        self._sub: Undeclarable | None = None
         self._closes_at = 0.0
         self._next = clock()
         self.samples = 0  # windows opened
 
-    def _on_sample(self, sample) -> None:  # type: ignore[no-untyped-def]
+    def _on_sample(self, sample: zenoh.Sample) -> None:
         name = str(sample.key_expr)[self._head :]
         agent = keys.CONTRIBUTION.owner(name)
         with self._lock:
@@ -209,7 +227,9 @@ def _active_agents(view: SceneView) -> set[str]:
     return {name for name, a in view.agents.items() if not a.paused}
 
 
-def run(bus_config, run_id: str, rrd: Path | None, spawn: bool, hz: float = 30.0, bind: str = "127.0.0.1", port: int = 9876, memory_limit: str = "25%", stop: threading.Event | None = None) -> int:  # type: ignore[no-untyped-def]
+def run(
+    bus_config: BusConfig, run_id: str, rrd: Path | None, spawn: bool, hz: float = 30.0, bind: str = "127.0.0.1", port: int = 9876, memory_limit: str = "25%", stop: threading.Event | None = None
+) -> int:
     stop = stop or threading.Event()
     rec = recording_stream("ardoise", run_id)
     sinks = []

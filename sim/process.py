@@ -24,6 +24,7 @@ from ardoise.sim.scene import load_scene
 from ardoise.sim.schedule import schedule_from
 from ardoise.sim.tick import ReplaySchedule
 from ardoise.sim.world import World
+from ardoise.sim.world_model import WorldModel
 from ardoise.spec import launch as launchfile
 
 log = logging.getLogger("ardoise.sim")
@@ -46,12 +47,12 @@ def master_config(launch: launchfile.Launch) -> MasterConfig:
     )
 
 
-def world_of(launch: launchfile.Launch, scene: m.Scene) -> World:
+def world_of(launch: launchfile.Launch, scene: m.Scene) -> WorldModel:
     """The world the master steps: the physical manikin when the launch file has a ``physics:`` section."""
     if launch.spec.physics is not None:
         from ardoise.sim.physics.world import PhysicsWorld  # physics mode only: its engine and proxsuite would add ~60 ms to every sim start
 
-        return PhysicsWorld(scene, launch.spec.physics, launch.spec.tick_hz)  # type: ignore[return-value]
+        return PhysicsWorld(scene, launch.spec.physics, launch.spec.tick_hz)
     return World(scene)
 
 
@@ -96,7 +97,7 @@ def _run(
     scene: m.Scene,
     schedule: ReplaySchedule | None,
     plant: Plant | None,
-    world: World | None = None,
+    world: WorldModel | None = None,
     also_wait_for: tuple[str, ...] = (),
 ) -> int:
     with Bus(bus_config, launch.run_id, "sim") as bus:

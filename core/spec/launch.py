@@ -219,7 +219,7 @@ def _check(spec: LaunchSpec, source: str, lines: dict) -> None:
     _check_hosts(spec, err)
 
 
-def _check_name(name: str, path: tuple, seen: dict[str, str], err) -> None:  # type: ignore[no-untyped-def]
+def _check_name(name: str, path: tuple[str, int, str], seen: dict[str, str], err: physics_spec.ErrorAt) -> None:
     """An agent's or a device's name: one key segment, not a built-in process's, not taken."""
     if not set(name) <= _NAME_OK or not name:
         raise err(path, f"must be letters, digits, '-' or '_', got {name!r}")
@@ -233,7 +233,7 @@ def _check_name(name: str, path: tuple, seen: dict[str, str], err) -> None:  # t
         raise err(path, f"{what} name {name!r} is taken by {first}: agents and devices share one namespace on the bus")
 
 
-def _check_hosts(spec: LaunchSpec, err) -> None:  # type: ignore[no-untyped-def]
+def _check_hosts(spec: LaunchSpec, err: physics_spec.ErrorAt) -> None:
     names = list(spec.hosts)
     for name, h in spec.hosts.items():
         if not set(name) <= _NAME_OK or not name:

@@ -9,8 +9,9 @@ from __future__ import annotations
 
 import math
 from collections import Counter
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import NamedTuple, Protocol
+from typing import TYPE_CHECKING, Any, Generic, NamedTuple, Protocol, TypeVar
 
 import numpy as np
 
@@ -21,6 +22,9 @@ from ardoise.sim.model.manikin import Manikin
 from ardoise.sim.model.models import MODELS
 from ardoise.sim.model.models import of as model_of
 from ardoise.sim.model.rotations import angle_between_quats
+
+if TYPE_CHECKING:
+    from ardoise.sim.model.kinematics import KinematicBody
 
 FOV_HALF_ANGLE_DEG = 30.0  # half angle of the field of view around the vision axis y_s [deg]
 
@@ -56,10 +60,13 @@ def rula_neck_score(flexion_rad: float, lateral_rad: float, axial_rad: float) ->
     return score + int(abs(t) > RULA_NECK_TWIST_DEG) + int(abs(b) > RULA_NECK_SIDE_BEND_DEG)
 
 
-class Changes:
+V = TypeVar("V")
+
+
+class Changes(Generic[V]):
     """Values of one key by the tick they were published at, each held until the next."""
 
-    def __init__(self, items: list[tuple[int, object]]) -> None:
+    def __init__(self, items: list[tuple[int, V]]) -> None:
         items = sorted(items, key=lambda kv: kv[0])  # stable: a tick's last value wins
         self.ticks = np.array([t for t, _ in items], dtype=np.int64)
         self.values = [v for _, v in items]
@@ -88,7 +95,7 @@ def rounded(x: float | None, digits: int) -> float | None:
     return round(float(x), digits)
 
 
-def _held(changes: Changes, rows: np.ndarray, ticks: np.ndarray) -> np.ndarray:
+def _held(changes: Changes[Any], rows: np.ndarray, ticks: np.ndarray) -> np.ndarray:
     """``rows`` (one per change) expanded to one per tick, NaN where none is in force."""
     i = changes.index(ticks)
     out = np.full((len(ticks),) + rows.shape[1:], np.nan)
@@ -105,7 +112,7 @@ class Leader(NamedTuple):
     measured_from: str  # what distance_m measures: "base", "frame <name>" or "eye"
 
 
-def leader(scene: m.Scene, poses: Changes, joints: Changes, ticks: np.ndarray) -> Leader:
+def leader(scene: m.Scene, poses: Changes[m.Poses], joints: Changes[m.Joints], ticks: np.ndarray) -> Leader:
     """Path, distance to the target and final angle of the leader, as the sim measures them (``World.errors``).
 
     The distance is from the leader's pose; for an articulated leader, from its goal
@@ -116,7 +123,7 @@ def leader(scene: m.Scene, poses: Changes, joints: Changes, ticks: np.ndarray) -
     goal = np.array(target.pose.position, float)
     body = next((b for b in scene.bodies if b.name == scene.leader), None)
     start = body.pose if body is not None else target.pose
-    pose_of = [p.poses.get(scene.leader, start) for p in poses.values]  # type: ignore[attr-defined]
+    pose_of = [p.poses.get(scene.leader, start) for p in poses.values]
     positions = np.array([start.position] + [q.position for q in pose_of], dtype=float)
     path = float(np.linalg.norm(np.diff(positions[1:], axis=0), axis=1).sum()) if len(pose_of) > 1 else 0.0
     i = poses.index(ticks) + 1  # 0: the start pose
@@ -124,7 +131,7 @@ def leader(scene: m.Scene, poses: Changes, joints: Changes, ticks: np.ndarray) -
     final = pose_of[i[-1] - 1] if i[-1] > 0 else start
     angle = angle_between_quats(final.orientation, target.pose.orientation)
     model = model_of(body.shape) if body is not None and isinstance(body.shape, m.Articulated) and body.shape.model in MODELS else None
-    qs = [j.positions.get(scene.leader) for j in joints.values] if model is not None else []  # type: ignore[attr-defined]
+    qs = [j.positions.get(scene.leader) for j in joints.values] if model is not None else []
     if model is None or not (target.goal == "sight" or target.frame) or not any(q is not None and len(q) == model.nq for q in qs):
         return Leader(path, distance, math.degrees(angle), "base")
     errors = [_goal_error(model, target, np.asarray(q, float)) if q is not None and len(q) == model.nq else (math.nan, math.nan) for q in qs]
@@ -136,7 +143,7 @@ def leader(scene: m.Scene, poses: Changes, joints: Changes, ticks: np.ndarray) -
     return Leader(path, distance, math.degrees(angle), "eye" if target.goal == "sight" else f"frame {target.frame}")
 
 
-def _goal_error(model, target: m.Target, q: np.ndarray) -> tuple[float, float]:  # type: ignore[no-untyped-def]
+def _goal_error(model: KinematicBody, target: m.Target, q: np.ndarray) -> tuple[float, float]:
     """(distance [m], angle [rad]) of an articulated leader at ``q`` to a sight or frame goal."""
     goal = np.array(target.pose.position, float)
     if target.goal == "sight":
@@ -157,9 +164,9 @@ class Collisions(NamedTuple):
     ticks_in_contact: int
 
 
-def collisions(coll: Changes, ticks: np.ndarray, notes: list[str]) -> Collisions:
+def collisions(coll: Changes[m.Collision], ticks: np.ndarray, notes: list[str]) -> Collisions:
     """Clearance and penetration of the leader, from ``world/collision`` (clearance -1: nothing to hit)."""
-    values: list[m.Collision] = coll.values  # type: ignore[assignment]
+    values = coll.values
     signed = np.array([-c.penetration_m if c.in_collision else (c.clearance_m if c.clearance_m >= 0 else math.nan) for c in values] + [math.nan])
     contact = np.array([c.in_collision for c in values] + [False])
     i = coll.index(ticks)
@@ -172,7 +179,7 @@ def collisions(coll: Changes, ticks: np.ndarray, notes: list[str]) -> Collisions
     return Collisions(signed[i], min(free) if free else None, max((c.penetration_m for c in values), default=None), int(contact[i].sum()))
 
 
-def articulated(scene: m.Scene, joints: Changes, ticks: np.ndarray, notes: list[str]) -> tuple[dict[str, HeadSeries], dict]:
+def articulated(scene: m.Scene, joints: Changes[m.Joints], ticks: np.ndarray, notes: list[str]) -> tuple[dict[str, HeadSeries], dict]:
     """Head dispersion from neutral and (manikin) RULA neck score of every articulated body."""
     series: dict[str, HeadSeries] = {}
     data: dict[str, dict] = {}
@@ -184,7 +191,7 @@ def articulated(scene: m.Scene, joints: Changes, ticks: np.ndarray, notes: list[
             continue
         model = model_of(body.shape)
         h = model.head_index
-        qs = [j.positions.get(body.name) for j in joints.values]  # type: ignore[attr-defined]
+        qs = [j.positions.get(body.name) for j in joints.values]
         if not any(q is not None for q in qs):
             notes.append(f"{body.name}: no joint positions in world/joints, no head measures")
             continue
@@ -232,7 +239,7 @@ class Visibility(NamedTuple):
     off_axis_deg: np.ndarray  # angle between the vision axis y_s and the direction to the target, NaN: unknown
 
 
-def _neck(joints: Changes, rows: np.ndarray, ticks: np.ndarray) -> tuple[np.ndarray, dict]:
+def _neck(joints: Changes[m.Joints], rows: np.ndarray, ticks: np.ndarray) -> tuple[np.ndarray, dict]:
     """RULA neck score per tick (0 where unknown) from the head angles of each joints change [rad], and its summary."""
     per_row = np.array([rula_neck_score(*r) if np.isfinite(r).all() else 0 for r in rows], dtype=np.int64)
     i = joints.index(ticks)
@@ -247,17 +254,17 @@ def _neck(joints: Changes, rows: np.ndarray, ticks: np.ndarray) -> tuple[np.ndar
     }
 
 
-def visibility(scene: m.Scene, joints: Changes, poses: Changes, ticks: np.ndarray, fov_half_angle_deg: float, notes: list[str]) -> Visibility | None:
+def visibility(scene: m.Scene, joints: Changes[m.Joints], poses: Changes[m.Poses], ticks: np.ndarray, fov_half_angle_deg: float, notes: list[str]) -> Visibility | None:
     """Whether the viewer (the articulated leader, else the first articulated body) sees the target, tick by tick."""
-    arts = [b for b in scene.bodies if isinstance(b.shape, m.Articulated) and b.shape.model in MODELS]
+    arts = [(b.name, b.shape) for b in scene.bodies if isinstance(b.shape, m.Articulated) and b.shape.model in MODELS]
     if not arts:
         notes.append("articulated and visibility: null, the scene has no articulated body (no head, no eye or camera)")
         return None
-    viewer = next((b for b in arts if b.name == scene.leader), arts[0])
-    model = model_of(viewer.shape)  # type: ignore[union-attr]
-    excluded = sorted({viewer.name, scene.leader})
+    viewer, shape = next(((n, s) for n, s in arts if n == scene.leader), arts[0])
+    model = model_of(shape)
+    excluded = sorted({viewer, scene.leader})
     line = Sightline(scene, exclude=excluded)
-    others = [(b.name, model_of(b.shape)) for b in arts if b.name != viewer.name]  # type: ignore[union-attr]
+    others = [(n, model_of(s)) for n, s in arts if n != viewer]
     target = np.array(scene.target.pose.position, float)
     movable = {b.name for b in scene.bodies if not b.static and not isinstance(b.shape, m.Articulated)}
     last = int(ticks[-1])
@@ -266,7 +273,7 @@ def visibility(scene: m.Scene, joints: Changes, poses: Changes, ticks: np.ndarra
     rows = []  # per event: (in field of view, unobstructed, off-axis angle), NaN when unknown
     blockers: list[list[str]] = []
     for j, p in zip(ji, pi):
-        q = joints.values[j].positions.get(viewer.name) if j >= 0 else None  # type: ignore[attr-defined]
+        q = joints.values[j].positions.get(viewer) if j >= 0 else None
         if q is None:
             rows.append((np.nan, np.nan, np.nan))
             blockers.append([])
@@ -275,17 +282,17 @@ def visibility(scene: m.Scene, joints: Changes, poses: Changes, ticks: np.ndarra
         d = target - eye.position
         dist = float(np.linalg.norm(d))
         off = math.degrees(math.acos(max(-1.0, min(1.0, float(eye.axis @ d) / dist)))) if dist > 0 else 0.0
-        placed = {n: pose for n, pose in poses.values[p].poses.items() if n in movable} if p >= 0 else {}  # type: ignore[attr-defined]
+        placed = {n: pose for n, pose in poses.values[p].poses.items() if n in movable} if p >= 0 else {}
         skins = {}
         for name, other in others:
-            qo = joints.values[j].positions.get(name)  # type: ignore[attr-defined]
+            qo = joints.values[j].positions.get(name)
             if qo is not None:
                 skins[name] = [obj for _frame, obj in other.collision_objects(np.asarray(qo, float))]
         cut = line.blocked(eye.position, target, poses=placed, skins=skins)
         rows.append((float(off <= fov_half_angle_deg), float(not cut), off))
         blockers.append(cut)
     if not rows:
-        notes.append(f"visibility: null, no joint positions of {viewer.name} in the recording")
+        notes.append(f"visibility: null, no joint positions of {viewer} in the recording")
         return None
     change = Changes(list(zip(events, range(len(events)))))
     idx = change.index(ticks)
@@ -299,8 +306,8 @@ def visibility(scene: m.Scene, joints: Changes, poses: Changes, ticks: np.ndarra
     n = max(int(known.sum()), 1)
     seen = np.flatnonzero(visible)
     data = {
-        "viewer": viewer.name,
-        "model": viewer.shape.model,  # type: ignore[union-attr]
+        "viewer": viewer,
+        "model": shape.model,
         "target_m": [rounded(v, 6) for v in target],
         "fov_half_angle_deg": fov_half_angle_deg,
         "fraction_visible": rounded(float(visible.sum()) / n, 4),
@@ -316,16 +323,19 @@ def visibility(scene: m.Scene, joints: Changes, poses: Changes, ticks: np.ndarra
     return Visibility(data, visible, clear, held[:, 2])
 
 
-class _TickLike(Protocol):
-    due: list[str]
-    late: list[str]
+class _TickLike(Protocol):  # read-only: m.Tick is frozen
+    @property
+    def due(self) -> list[str]: ...
+
+    @property
+    def late(self) -> list[str]: ...
 
 
 class _HeadLike(Protocol):
     error: str
 
 
-def agents(ticks: list[_TickLike], contributions: dict[str, list[_HeadLike]]) -> dict[str, dict]:
+def agents(ticks: Sequence[_TickLike], contributions: Mapping[str, Sequence[_HeadLike]]) -> dict[str, dict]:
     """Per agent: contributions applied (every ledger entry), errors among them, ticks due and late."""
     due: Counter[str] = Counter()
     late: Counter[str] = Counter()

@@ -9,7 +9,7 @@ it was published at to the next one, so series are drawn as steps.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import matplotlib
 
@@ -21,18 +21,20 @@ import numpy as np
 from ardoise.recordings.report.measures import RULA_NECK_HIGH
 
 if TYPE_CHECKING:  # annotations only: scenario imports this module for its figure
-    from ardoise.recordings.report.scenario import Report
+    from matplotlib.axes import Axes
+
+    from ardoise.recordings.report.scenario import Report, Series
 
 _COLOURS = ("tab:blue", "tab:orange", "tab:green")
 _STEPS = "steps-post"
 
 
-def _step(ax, ticks: np.ndarray, values: np.ndarray, **style) -> None:  # type: ignore[no-untyped-def]
+def _step(ax: Axes, ticks: np.ndarray, values: np.ndarray, **style: Any) -> None:  # style: matplotlib's Line2D properties
     """Draw values held from each tick to the next; the last one through its tick."""
     ax.plot(np.append(ticks, ticks[-1] + 1), np.append(values, values[-1]), drawstyle=_STEPS, **style)
 
 
-def _spans(ax, ticks: np.ndarray, mask: np.ndarray, label: str, **style) -> None:  # type: ignore[no-untyped-def]
+def _spans(ax: Axes, ticks: np.ndarray, mask: np.ndarray, label: str, **style: Any) -> None:  # style: matplotlib's Rectangle properties
     """Shade the ticks where ``mask`` holds, each up to the next tick."""
     edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(np.int8), [0]])))
     for k, (a, b) in enumerate(zip(edges[::2], edges[1::2])):
@@ -67,7 +69,7 @@ def plot(report: Report, path: str | Path, dpi: int = 100) -> Path:
     return out
 
 
-def _distance(ax, s) -> None:  # type: ignore[no-untyped-def]
+def _distance(ax: Axes, s: Series) -> None:
     where = "leader" if s.distance_from == "base" else f"leader's {s.distance_from}"
     _step(ax, s.ticks, s.distance_m, color="tab:blue", label=f"{where} to target")
     if s.tolerance_m is not None:
@@ -76,7 +78,7 @@ def _distance(ax, s) -> None:  # type: ignore[no-untyped-def]
     ax.set_ylim(bottom=0)
 
 
-def _clearance(ax, s) -> None:  # type: ignore[no-untyped-def]
+def _clearance(ax: Axes, s: Series) -> None:
     c = s.signed_clearance_m
     _step(ax, s.ticks, c, color="tab:blue", label="clearance (penetration < 0)")
     inside = np.nan_to_num(c, nan=0.0) < 0
@@ -89,7 +91,7 @@ def _clearance(ax, s) -> None:  # type: ignore[no-untyped-def]
     ax.set_ylabel("clearance [m]")
 
 
-def _head(ax, s, name: str) -> None:  # type: ignore[no-untyped-def]
+def _head(ax: Axes, s: Series, name: str) -> None:
     h = s.heads[name]
     for k, (label, colour) in enumerate(zip(h.labels, _COLOURS)):
         _step(ax, s.ticks, h.angles_deg[:, k], color=colour, label=label)
@@ -100,8 +102,10 @@ def _head(ax, s, name: str) -> None:  # type: ignore[no-untyped-def]
     ax.set_title(f"{name} ({h.model}): head joint, limits dotted", fontsize="small", loc="left")
 
 
-def _neck(ax, s, name: str) -> None:  # type: ignore[no-untyped-def]
-    score = s.heads[name].neck_score.astype(float)
+def _neck(ax: Axes, s: Series, name: str) -> None:
+    neck = s.heads[name].neck_score
+    assert neck is not None  # plot() draws this panel for a manikin only
+    score = neck.astype(float)
     score[score == 0] = np.nan
     _step(ax, s.ticks, score, color="tab:purple", label="RULA neck score")
     ax.axhline(RULA_NECK_HIGH, color="tab:red", linestyle="--", linewidth=1, label=f"score {RULA_NECK_HIGH}")
@@ -110,7 +114,8 @@ def _neck(ax, s, name: str) -> None:  # type: ignore[no-untyped-def]
     ax.set_ylabel("RULA neck")
 
 
-def _visibility(ax, s) -> None:  # type: ignore[no-untyped-def]
+def _visibility(ax: Axes, s: Series) -> None:
+    assert s.visible is not None and s.off_axis_deg is not None  # plot() draws this panel for a viewer only
     _step(ax, s.ticks, s.off_axis_deg, color="tab:blue", label="target off the vision axis")
     ax.axhline(s.fov_half_angle_deg, color="tab:gray", linestyle="--", linewidth=1, label=f"field of view ±{s.fov_half_angle_deg:g}°")
     top = max(float(np.nanmax(s.off_axis_deg)) if np.isfinite(s.off_axis_deg).any() else 0.0, s.fov_half_angle_deg) * 1.1

@@ -33,6 +33,7 @@ import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any, TypeVar
 
 import msgspec
 import numpy as np
@@ -158,6 +159,7 @@ class _Head(msgspec.Struct):
 
 
 _head = msgspec.json.Decoder(_Head)
+_M = TypeVar("_M", bound=m.Message)
 
 
 def report(rec: Recording, wall_s: float | None = None, wall_source: str | None = None, fov_half_angle_deg: float = FOV_HALF_ANGLE_DEG) -> Report:
@@ -176,7 +178,7 @@ def report(rec: Recording, wall_s: float | None = None, wall_source: str | None 
     T = np.arange(last + 1)
     dt_ns = int(rec.run.get("dt_ns", "0") or 0)
 
-    def held(key: keys.Key) -> Changes:
+    def held(key: keys.Key[_M]) -> Changes[_M]:
         return Changes([(x.tick, x) for x in changes[key.name] if x.tick <= last])
 
     poses, joints = held(keys.POSES), held(keys.JOINTS)
@@ -244,10 +246,10 @@ def report(rec: Recording, wall_s: float | None = None, wall_source: str | None 
     return Report(data, series)
 
 
-def _decode(rec: Recording):  # type: ignore[no-untyped-def]
+def _decode(rec: Recording) -> tuple[m.Scene, list[m.Tick], m.Outcome | None, dict[str, list[Any]], dict[str, list[_Head]]]:
     """(scene, ticks, outcome, {key: messages}, {agent: contribution heads}) of a recording."""
     wanted = {k.name: k for k in (keys.POSES, keys.COLLISION, keys.JOINTS)}
-    changes: dict[str, list] = {name: [] for name in wanted}
+    changes: dict[str, list[Any]] = {name: [] for name in wanted}  # each key's messages, of its type
     scene: m.Scene | None = None
     ticks: list[m.Tick] = []
     outcome: m.Outcome | None = None

@@ -99,7 +99,10 @@ class Worker:
             bufsize=0,
             preexec_fn=_die_with_parent,  # noqa: PLW1509 - started before the sim opens its bus (no zenoh threads yet)
         )
-        self._out = self.popen.stdout.fileno()  # type: ignore[union-attr]
+        stdin, stdout = self.popen.stdin, self.popen.stdout
+        assert stdin is not None and stdout is not None  # both subprocess.PIPE
+        self._stdin, self._stdout = stdin, stdout
+        self._out = stdout.fileno()
 
     @property
     def pid(self) -> int:
@@ -109,7 +112,7 @@ class Worker:
         data = memoryview(proto.frame(req))
         try:
             while data:
-                data = data[self.popen.stdin.write(data) or 0 :]  # type: ignore[union-attr]
+                data = data[self._stdin.write(data) or 0 :]
         except (BrokenPipeError, OSError, ValueError):
             raise FmuFailure(self.name, f"its worker process died ({self._exit()}) {doing}") from None
 
@@ -160,9 +163,9 @@ class Worker:
                 self.receive("while closing", timeout_s)
             except FmuFailure:
                 pass
-        for f in (self.popen.stdin, self.popen.stdout):
+        for f in (self._stdin, self._stdout):
             try:
-                f.close()  # type: ignore[union-attr]
+                f.close()
             except OSError:
                 pass
         try:

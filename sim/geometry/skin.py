@@ -12,16 +12,18 @@ needs distances below its margin, and most parts are far from everything.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Iterator, Mapping
 
 import fcl
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ardoise.bus.messages import Articulated, Box, Cylinder, Mesh, Pose, Scene, Sphere
+from ardoise.bus.messages import Articulated, Box, Cylinder, Mesh, Pose, Scene, Shape, Sphere
 from ardoise.sim.geometry.collision import CollisionMeasure, fcl_geometry, fcl_transform, pair_distance, summarise
 from ardoise.sim.model.kinematics import KinematicBody
 from ardoise.sim.model.rotations import quat_to_matrix
+
+Bound = Callable[[np.ndarray], np.ndarray]  # points (n, 3) -> lower bounds of their distances to an obstacle [m]
 
 
 class SkinCollision:
@@ -29,8 +31,8 @@ class SkinCollision:
 
     def __init__(self, scene: Scene, name: str, body: KinematicBody) -> None:
         self.body = body
-        self._others = []
-        self._shapes: dict[str, tuple[int, object, object]] = {}  # movable body -> (index, shape, pose now)
+        self._others: list[tuple[str, fcl.CollisionObject, bool, Bound]] = []  # (name, object, is it a surface mesh, its bound)
+        self._shapes: dict[str, tuple[int, Shape, Pose]] = {}  # movable body -> (index, shape, pose now)
         for b in scene.bodies:
             if b.name == name or isinstance(b.shape, Articulated):
                 continue
@@ -52,7 +54,7 @@ class SkinCollision:
             self._others[i] = (other, obj, surface, _bound(shape, pose))
             self._shapes[name] = (i, shape, pose)
 
-    def _pairs(self, q: ArrayLike, horizon_m: float):  # type: ignore[no-untyped-def]
+    def _pairs(self, q: ArrayLike, horizon_m: float) -> Iterator[tuple[str, float, bool]]:
         skin = self.body.collision_objects(np.asarray(q, float))
         centres = np.array([part.getTranslation() for _frame, part in skin], float)
         for name, obj, surface, distance_to in self._others:
@@ -123,7 +125,7 @@ class SkinCollision:
         return -r.penetration_m if r.in_collision else r.clearance_m
 
 
-def _part_radius(geometry) -> float:  # type: ignore[no-untyped-def]
+def _part_radius(geometry: fcl.CollisionGeometry) -> float:
     """Radius of a sphere around a skin part, centred at its origin [m]."""
     if isinstance(geometry, fcl.Capsule):
         return geometry.radius + geometry.lz / 2
@@ -134,7 +136,7 @@ def _part_radius(geometry) -> float:  # type: ignore[no-untyped-def]
     return math.inf  # unknown: never skipped
 
 
-def _bound(shape, pose):  # type: ignore[no-untyped-def]
+def _bound(shape: Shape, pose: Pose) -> Bound:
     """A function giving, for points (n, 3), lower bounds of their distances to the obstacle [m]:
     exact for a box (each point clamped into it), through a bounding sphere otherwise."""
     centre = np.asarray(pose.position, float)

@@ -241,11 +241,11 @@ def _fallback_normal(Ma: pin.SE3, Mb: pin.SE3) -> FloatArray:
     return d / n if n > 1e-12 else np.array([0.0, 0.0, 1.0])
 
 
-def obstacles_of(scene_bodies: Sequence[object], names: Sequence[str] | None) -> list[tuple[str, Obstacle]]:
+def obstacles_of(scene_bodies: Sequence[m.Body], names: Sequence[str] | None) -> list[tuple[str, Obstacle]]:
     """The scene's static boxes (all of them, or those ``names``) as constraint obstacles."""
     out: list[tuple[str, Obstacle]] = []
-    bodies = {b.name: b for b in scene_bodies}  # type: ignore[attr-defined]
-    wanted = list(names) if names is not None else [b.name for b in scene_bodies if b.static and isinstance(b.shape, m.Box)]  # type: ignore[attr-defined]
+    bodies = {b.name: b for b in scene_bodies}
+    wanted = list(names) if names is not None else [b.name for b in scene_bodies if b.static and isinstance(b.shape, m.Box)]
     for name in wanted:
         b = bodies.get(name)
         if b is None:

@@ -27,9 +27,11 @@ class Articulation:
         base = body.trunk_index
         q = np.array(body.neutral(), dtype=np.float64)
         names = list(body.names)
-        for joint, value in spec.shape.posture.items():  # type: ignore[union-attr]
+        shape = spec.shape
+        assert isinstance(shape, m.Articulated)  # the world makes an Articulation of an articulated body only
+        for joint, value in shape.posture.items():
             if joint not in names:
-                raise InvalidParameter(f"{spec.name}: posture names joint {joint!r}, which model {spec.shape.model!r} does not have")  # type: ignore[union-attr]
+                raise InvalidParameter(f"{spec.name}: posture names joint {joint!r}, which model {shape.model!r} does not have")
             q[names.index(joint)] = value
         r = quat_to_matrix(spec.pose.orientation)
         q[base.start] = spec.pose.position[0]

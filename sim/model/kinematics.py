@@ -143,6 +143,11 @@ class KinematicBody:
         return self._model
 
     @property
+    def trunk_index(self) -> slice:
+        """Slice of ``q`` holding the planar base (x [m], y [m], θ [rad][, z [m]])."""
+        return self._base_index
+
+    @property
     def nq(self) -> int:
         """Number of coordinates (= degrees of freedom)."""
         return self._model.nq

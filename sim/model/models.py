@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from functools import cache
 
+from ardoise.bus.messages import Articulated
 from ardoise.errors import InvalidParameter
 from ardoise.sim.model.kinematics import KinematicBody
 from ardoise.sim.model.manikin import OXYGEN_BOTTLE, HeadLimits, Manikin
@@ -32,7 +33,7 @@ def build(name: str, head_limits_deg: tuple[float, float, float, float] | None =
     raise InvalidParameter(f"unknown articulated model {name!r}; expected one of {', '.join(MODELS)}")
 
 
-def of(shape) -> KinematicBody:  # type: ignore[no-untyped-def]
+def of(shape: Articulated) -> KinematicBody:
     """The model of an ``Articulated`` scene shape, with its head limits."""
     limits = tuple(shape.head_limits_deg) if shape.head_limits_deg is not None else None
     return build(shape.model, limits)

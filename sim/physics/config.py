@@ -89,7 +89,8 @@ def check_launch(physics: PhysicsEntry, scene_path: str, err: ErrorAt) -> None:
         body = body_of(physics, scene)
     except SpecError as exc:
         raise err(("physics", "body"), str(exc).removeprefix("physics.body: ")) from None
-    check_model(physics, body.shape.model, err)  # type: ignore[union-attr]
+    assert isinstance(body.shape, m.Articulated)  # body_of refused any other body
+    check_model(physics, body.shape.model, err)
     try:
         obstacles_of(scene.bodies, physics.contacts.obstacles)
     except InvalidParameter as exc:
@@ -122,7 +123,7 @@ def guide_of(g: GuideEntry | m.Guide, h: Humanoid, start: dict[str, pin.SE3], en
         origin = M0.translation if g.origin is None else np.array(g.origin, dtype=float)
         orientation = M0.rotation if g.orientation == "start" else None
         return PrismaticGuide(frame, origin, np.array(g.axis, dtype=float), orientation, np.array(g.tool_axis, dtype=float), k, b, enabled)
-    return OrientationGuide(frame, np.array(g.spot, dtype=float), np.array(g.lamp_axis, dtype=float), float(g.stiffness), float(g.damping), enabled)  # type: ignore[arg-type]
+    return OrientationGuide(frame, np.array(g.spot, dtype=float), np.array(g.lamp_axis, dtype=float), float(g.stiffness), float(g.damping), enabled)  # type: ignore[arg-type]  # gains are float | list; an orientation guide's are one number (spec.physics.check_guides)
 
 
 def _pair(x: float | list[float]) -> tuple[float, float]:
@@ -157,7 +158,9 @@ def setup(physics: PhysicsEntry, scene: m.Scene, tick_hz: float) -> Setup:
         return SpecError(f"{'.'.join(str(p) for p in path)}: {reason}")
 
     body = body_of(physics, scene)
-    h = check_model(physics, body.shape.model, err)  # type: ignore[union-attr]
+    shape = body.shape
+    assert isinstance(shape, m.Articulated)  # body_of refused any other body
+    h = check_model(physics, shape.model, err)
     floor = pin.SE3(quat_to_matrix(body.pose.orientation), np.array(body.pose.position, dtype=float))
     q0 = h.configuration(floor, posture_of(physics))
     data = h.model.createData()
@@ -199,7 +202,7 @@ def setup(physics: PhysicsEntry, scene: m.Scene, tick_hz: float) -> Setup:
         if names.index(g.name) != i:
             raise err(where + ("name",), f"guide {g.name!r} is declared twice (in the scene and the launch file)")
         if h.frame(g.frame) not in {f.name for f in h.model.frames}:
-            raise err(where + ("frame",), f"no frame {g.frame!r} on {body.shape.model}; tools: {', '.join(t.name for t in physics.tools) or 'none'}")  # type: ignore[union-attr]
+            raise err(where + ("frame",), f"no frame {g.frame!r} on {shape.model}; tools: {', '.join(t.name for t in physics.tools) or 'none'}")
     unknown = sorted(set(physics.guides_enabled) - set(names))
     if unknown:
         raise err(("physics", "guides_enabled"), f"no guide {', '.join(map(repr, unknown))}; guides: {', '.join(names) or 'none'}")

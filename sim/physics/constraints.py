@@ -309,12 +309,12 @@ class UnilateralSolver:
         qp.settings.eps_abs = self._eps
         qp.settings.max_iter = self._max_iter
         qp.settings.verbose = False
-        usable = warm_start is not None and warm_start.duals.shape == (total,)
-        if usable:
+        warm = warm_start if warm_start is not None and warm_start.duals.shape == (total,) else None  # usable as a warm start
+        if warm is not None:
             qp.settings.initial_guess = proxqp.InitialGuess.WARM_START
         qp.init(H, -H @ vd, None, None, C, lower, upper, compute_preconditioner=self._precondition)
-        if usable:
-            qp.solve(warm_start.velocity, np.zeros(0), warm_start.duals[rows])  # type: ignore[union-attr]
+        if warm is not None:
+            qp.solve(warm.velocity, np.zeros(0), warm.duals[rows])
         else:
             qp.solve()
         res = qp.results

@@ -25,7 +25,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -140,7 +140,7 @@ class PhysicsEngine:
         targets: Mapping[str, Target],
         guides: Sequence[Port] = (),
         warm_start: ConstrainedVelocity | None = None,
-        clock=time.perf_counter,  # type: ignore[no-untyped-def]
+        clock: Callable[[], float] = time.perf_counter,
     ) -> StepResult:
         """One step of ``dt`` from ``state`` toward ``targets`` (one per control point frame)."""
         model, dt, q = self.model, self.dt, state.q

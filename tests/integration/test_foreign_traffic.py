@@ -112,6 +112,8 @@ def test_lockstep_under_foreign_traffic_records_the_undisturbed_bytes(trap: tupl
     assert verdict.ok, str(verdict.mismatch)
     rejected = rejections(rec)
     by = {r["by"] for r in rejected}
+    counts = {b: sum(1 for r in rejected if r["by"] == b) for b in sorted(by)}
+    print(f"intruder sent {sent} messages; {len(deterministic(rec))} deterministic messages equal the undisturbed run's; rejections recorded: {counts}")
     assert {"sim", "recorder", *AGENTS, *DEVICES} <= by, by
     texts = " | ".join(f"{r['by']}: {r['key']} from {r['writer']}: {r['expected']} / {r['got']}" for r in rejected)
     assert "sim (unauthenticated)" in texts  # forged ticks, journals, state

@@ -573,6 +573,7 @@ def test_a_journal_far_ahead_of_the_last_is_refused_not_held(tmp_path: Path) -> 
 
 def test_a_device_sample_is_recorded_once_in_order(tmp_path: Path) -> None:
     """The same sample again (a lockstep device's answer to a tick sent again) is silent; an older one is a refused copy."""
+
     def sample(seq: int) -> Item:
         s = m.DeviceSample(tick=seq, device="pad", seq=seq, device_time_ns=0, received_ns=0, translation=(0.0, 0.0, 0.0), rotation=(0.0, 0.0, 0.0))
         return item(keys.DEVICE("pad"), s, writer="pad")
