@@ -177,6 +177,9 @@ class AgentRunner:
             key = wanted.get(name)
             if key is None:
                 continue
+            if writer != key.writer:  # a foreign store's answer: never part of a snapshot
+                self.bus.reject(DecodeError(name, f"a value written by {key.writer}", f"one written by {writer}", writer))
+                continue
             try:
                 self._remember(key, codec.decode(key, payload, writer))
             except DecodeError as exc:

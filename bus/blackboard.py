@@ -43,6 +43,14 @@ class Declared(Protocol):
     def undeclare(self) -> None: ...
 
 
+def _written_by_owner(name: str, writer: str) -> bool:
+    """Whether ``writer`` is the registered writer of the key named ``name`` (bus/keys.py)."""
+    try:
+        return keys.lookup(name).may_write(writer)
+    except KeyError:
+        return False
+
+
 class Bus:
     """An open zenoh session bound to one run and one process name."""
 
@@ -221,10 +229,17 @@ class Bus:
         """The latest payload of every stored key of the run, or of the keys ``names`` (late join).
 
         Asking for named keys only is what a process with least-privilege access may do
-        (``launch/access.py``): it may query what it reads, not the whole run."""
+        (``launch/access.py``): it may query what it reads, not the whole run. Where several
+        stores answer for a key (a foreign queryable among them), the key's own writer's
+        answer is kept; the caller checks the writer of what it keeps."""
         head = f"{keys.PREFIX}/{self.run}/"
         selectors = [f"{head}**"] if names is None else [head + n for n in names]
-        return {name: (payload, writer) for name, payload, writer in self.query(selectors, timeout_s)}
+        out: dict[str, tuple[bytes, str]] = {}
+        for name, payload, writer in self.query(selectors, timeout_s):
+            kept = out.get(name)
+            if kept is None or not _written_by_owner(name, kept[1]):
+                out[name] = (payload, writer)
+        return out
 
     def subscription(self, expr: str, callback: Callable[[zenoh.Sample], None]) -> zenoh.Subscriber[None]:
         """A subscriber on ``expr`` that the caller undeclares (``.undeclare()``) when done with it."""

@@ -108,3 +108,20 @@ def test_a_lockstep_device_answers_a_tick_sent_again_with_the_same_sample() -> N
     samples = [p for k, p in bus.sent if k == keys.DEVICE("spacemouse").name]
     assert len(samples) == 2 and samples[0] == samples[1]
     assert bridge.published == 1
+
+
+def test_a_foreign_store_answer_is_refused_not_remembered() -> None:
+    """A late join's or a refresh's answer from a writer that is not the key's (a foreign queryable) never enters a snapshot."""
+
+    class ForgedStore(FakeBus):
+        def query_latest(self, timeout_s: float = 2.0, names=None):  # type: ignore[no-untyped-def]  # FakeBus's signature
+            self.queries.append(list(names or []))
+            return {n: (self.latest[n], "sim (unauthenticated)") for n in names or [] if n in self.latest}
+
+    bus = ForgedStore()
+    runner = AgentRunner(bus, "mover", Mover())  # type: ignore[arg-type]
+    runner._on_tick(keys.TICK, tick(5), "sim")  # world/poses@5 not here yet
+    bus.latest[keys.POSES.name] = codec.encode(poses(5))
+    runner._refresh()
+    assert bus.contributions("mover") == []
+    assert bus.rejected == ["on world/poses from sim (unauthenticated): expected a value written by sim, got one written by sim (unauthenticated)"]
