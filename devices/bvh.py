@@ -254,6 +254,8 @@ def _motion(lines: list[str], start: int, columns: int, src: str) -> tuple[float
     declared, frame_time = header["Frames:"], header["Frame Time:"]
     if not declared.isdigit():
         raise MocapError(f"{src}:{n - 2}: Frames: {declared!r} is not a whole number")
+    if int(declared) == 0:
+        raise MocapError(f"{src}:{n - 2}: Frames: 0, expected at least one frame to play")
     try:
         dt = float(frame_time)
     except ValueError:

@@ -220,6 +220,8 @@ def _check_layout(raw: bytes, size: int, src: str) -> _Layout:
         raise MocapError(f"{src}: data section starts at byte {data_start}, past the end of the file ({size} bytes): truncated")
     frame_bytes = (4 * points + analog) * (4 if _float(raw, 12, proc == _DEC) < 0.0 else 2)
     declared = None if last == 0xFFFF else max(last - first + 1, 0)
+    if declared == 0:
+        raise MocapError(f"{src}: the header declares no frames (first frame {first}, last frame {last}), expected at least one frame to play")
     whole, rest = divmod(size - data_start, frame_bytes) if frame_bytes else (0, 0)
     if declared and whole == 0:
         raise MocapError(f"{src}: truncated: the header declares {declared} frames from byte {data_start}, the file ends at byte {size} before the first frame")
@@ -282,6 +284,8 @@ def read_c3d(path: str | Path) -> MarkerClip:
     except Exception as exc:  # ezc3d raises RuntimeError, OSError, ValueError, IndexError...
         raise MocapError(f"{src}: ezc3d could not read it: {type(exc).__name__}: {exc}") from None
     n_markers, n_frames = pts.shape[1], pts.shape[2]
+    if n_frames == 0:
+        raise MocapError(f"{src}: no frames (the header declares {layout.declared_frames}), expected at least one frame to play")
     if n_markers != layout.points:
         raise MocapError(f"{src}: header declares {layout.points} markers, ezc3d read {n_markers}")
     declared, whole = layout.declared_frames, layout.whole_frames

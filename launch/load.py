@@ -7,6 +7,8 @@ names the file, the field and the line):
 * an agent's ``kind``: a built-in one (``agents/registry.py``) or ``module:Class``;
 * a device's axis shaping and button actions, as its process will build them, and the
   agents its buttons name;
+* a capture player's file (C3D or BVH: readable, with frames) and its mapping's names
+  against the file's markers or joints, as its process will read them;
 * the physics section's names against the scene body's model (``sim/physics/config.py``);
 * the FMUs: files, variables, types, sources (``sim/fmu/checks.py``).
 """
@@ -19,8 +21,11 @@ from pathlib import Path
 import msgspec
 
 from ardoise.agents.registry import BUILTIN
+from ardoise.devices.bvh import read_bvh
+from ardoise.devices.c3d import read_c3d
+from ardoise.devices.mapping import load_mapping
 from ardoise.devices.shaping import ButtonMap, Shaping
-from ardoise.errors import InvalidParameter, SpecError
+from ardoise.errors import ArdoiseError, InvalidParameter, SpecError
 from ardoise.sim.fmu.checks import check_fmus
 from ardoise.sim.physics.config import check_launch
 from ardoise.spec import limits
@@ -37,6 +42,8 @@ def load(path: str | os.PathLike[str], run_id: str | None = None) -> Launch:
             raise parsed.error(("agents", i, "kind"), f"unknown agent kind {a.kind!r}: expected one of {', '.join(sorted(BUILTIN))} or module:Class")
     for i, d in enumerate(spec.devices):
         _check_device_io(d, ("devices", i), agents, parsed)
+        if d.kind in ("c3d", "bvh"):
+            _check_capture(d, ("devices", i), parsed)
     if spec.physics is not None:  # the names it uses, against the scene body's model
         check_launch(spec.physics, spec.scene, parsed.error)
     if spec.fmus:
@@ -45,6 +52,19 @@ def load(path: str | os.PathLike[str], run_id: str | None = None) -> Launch:
         spec = msgspec.structs.replace(spec, fmus=fmus)
         return msgspec.structs.replace(parsed.launch, spec=spec)
     return parsed.launch
+
+
+def _check_capture(d: DeviceEntry, at: tuple[str | int, ...], parsed: Parsed) -> None:
+    """A capture player's file and mapping, read as its device process will read them."""
+    try:
+        clip = read_c3d(d.file) if d.kind == "c3d" else read_bvh(d.file)
+    except ArdoiseError as exc:
+        raise parsed.error(at + ("file",), str(exc)) from None
+    if d.mapping:
+        try:
+            load_mapping(d.mapping).check(clip)
+        except ArdoiseError as exc:
+            raise parsed.error(at + ("mapping",), str(exc)) from None
 
 
 def _check_device_io(d: DeviceEntry, at: tuple, agents: list[str], parsed: Parsed) -> None:

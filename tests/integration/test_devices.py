@@ -297,7 +297,8 @@ def test_bvh_player_maps_joints_to_control_points(tmp_path: Path) -> None:
 
 
 def test_corrupt_mocap_file_is_a_clear_error(tmp_path: Path) -> None:
-    """A truncated C3D makes the bridge fail with a message naming the file, not a traceback; the launcher reports it."""
+    """A truncated C3D is refused when the launch file is loaded, in one line naming the launch file's
+    field and the capture's fault: no process is started, no traceback."""
     import pytest
 
     if not (MOCAP / "Vicon.c3d").exists():
@@ -309,9 +310,11 @@ def test_corrupt_mocap_file_is_a_clear_error(tmp_path: Path) -> None:
         f"run: bad\nmax_ticks: 5\nscene: scene.yaml\nstall_timeout_s: 2\ndeadline_s: 0.5\nagents:\n  - {{name: attraction, kind: attraction}}\ndevices:\n  - {{name: vicon, kind: c3d, file: {cut}}}\n",
     )
     p = cli("launch", str(path), "--out", str(tmp_path / "runs"), "--no-record")
-    assert p.returncode != 0
-    assert f"{cut}" in p.stdout and "Traceback" not in p.stdout
-    assert "vicon failed: exit code 2" in p.stdout
+    assert p.returncode == 2
+    assert p.stderr.strip().splitlines() == [
+        f"ardoise: error: {path}:9: field `devices[0].file`: {cut}: parameter section of 27 blocks from byte 512 does not fit in the file (3000 bytes): truncated or corrupt"
+    ]
+    assert p.stdout == ""
 
 
 def test_a_recorded_device_stream_fed_back_as_input_reproduces_the_run(tmp_path: Path) -> None:

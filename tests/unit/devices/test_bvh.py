@@ -218,3 +218,12 @@ def test_truncated_real_file(tmp_path: Path) -> None:
     text = (MOCAP / "131_01.bvh").read_text()
     msg = error_of(tmp_path, text[: len(text) // 2])
     assert "expected 96 values, one per channel, got" in msg and "(file truncated?)" in msg
+
+
+def test_a_capture_with_no_frames_is_refused_in_one_line(tmp_path: Path) -> None:
+    """``Frames: 0`` is refused at load, naming the file and the line, not left to crash a player."""
+    path = tmp_path / "zero.bvh"
+    path.write_text("HIERARCHY\nROOT Hips\n{\n\tOFFSET 0 0 0\n\tCHANNELS 3 Xposition Yposition Zposition\n\tEnd Site\n\t{\n\t\tOFFSET 0 0 1\n\t}\n}\nMOTION\nFrames: 0\nFrame Time: 0.01\n")
+    with pytest.raises(MocapError) as info:
+        read_bvh(path)
+    assert str(info.value) == f"{path}:12: Frames: 0, expected at least one frame to play"

@@ -225,3 +225,28 @@ def test_corrupt_parameter_chain(tmp_path: Path) -> None:
     assert f"record at byte {used} (USED): offset -40 points backwards" in msg
     msg = error_of(tmp_path, patched(raw, used + 2 + 4 + 3, bytes([3])))  # 3 dims read as data
     assert f"record at byte {used} (USED): its data" in msg and "overruns the next record" in msg
+
+
+def test_a_capture_with_no_frames_is_refused_in_one_line(tmp_path: Path) -> None:
+    """A C3D file whose header declares no frames (written by ezc3d, its last frame set before
+    its first) is refused at load, naming the file and the frame range."""
+    import struct
+
+    import ezc3d
+    import numpy as np
+
+    c = ezc3d.c3d()
+    c["parameters"]["POINT"]["RATE"]["value"] = [100.0]
+    c["parameters"]["POINT"]["LABELS"]["value"] = ("a", "b")
+    c["parameters"]["POINT"]["UNITS"]["value"] = ("mm",)
+    c["data"]["points"] = np.ones((4, 2, 1))
+    one = tmp_path / "one.c3d"
+    c.write(str(one))
+    raw = one.read_bytes()
+    first = struct.unpack_from("<H", raw, 6)[0]
+    empty = tmp_path / "empty.c3d"
+    empty.write_bytes(raw[:8] + struct.pack("<H", first - 1) + raw[10:])
+    assert read_c3d(one).frames == 1
+    with pytest.raises(MocapError) as info:
+        read_c3d(empty)
+    assert str(info.value) == f"{empty}: the header declares no frames (first frame {first}, last frame {first - 1}), expected at least one frame to play"
