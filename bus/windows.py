@@ -12,7 +12,7 @@ from __future__ import annotations
 from ardoise.bus import keys
 
 TICK_AHEAD = 4096  # a tick more than this ahead of the last one seen is refused [ticks]
-LATE_TICKS = 256  # a contribution older than this (realtime lateness, replay's ledger) is refused [ticks]
+LATE_TICKS = 4096  # a contribution older than this (realtime lateness, applied late by a replay's ledger) is refused: 4 s at 1 kHz [ticks]
 SEQ_JUMP = 1 << 20  # a device's sample seq may not jump further than this past its last one
 JOURNAL_AHEAD = 4096  # the recorder refuses a journal seq further than this past the last one handled
 INBOX_PER_AGENT = LATE_TICKS + 2  # contributions the master holds per agent at most

@@ -67,8 +67,9 @@ class Inbox:
             return slots, [self._items.pop(s) for s in slots]
 
     def prune(self, t: int, agents: int) -> None:
-        """Drop what can no longer be applied after tick ``t`` (a replay's answers its ledger never lists)."""
-        if len(self._items) > 2 * agents + 2:
+        """Drop what can no longer be applied after tick ``t`` (a replay's answers its ledger never
+        lists); looked at every 64 ticks, and only when more than the open tick's answers are held."""
+        if t % 64 == 0 and len(self._items) > 2 * agents + 2:
             with self._lock:
                 for slot in [s for s in self._items if s[0] < t - windows.LATE_TICKS]:
                     del self._items[slot]

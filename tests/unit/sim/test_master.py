@@ -265,17 +265,17 @@ def idle_master(agents: tuple[str, ...] = ("a",), recorder: bool = False) -> tup
 def test_contributions_and_samples_outside_the_tick_window_are_refused() -> None:
     """Far-future and too-old ticks are refused and recorded, never held in the inbox."""
     bus, master = idle_master()
-    for t in (2, 10**9, -300):
+    for t in (2, 10**9, -5000):
         c = m.Contribution(tick=t, agent="a")
         master._on_contribution(keys.CONTRIBUTION("a"), c, "a", codec.encode(c))
     s = m.DeviceSample(tick=10**9, device="dev", seq=1, device_time_ns=0, received_ns=0, translation=(0.0, 0.0, 0.0), rotation=(0.0, 0.0, 0.0))
     master._on_device(keys.DEVICE("dev"), s, "dev")
     assert len(master.inbox) == 0 and master.inputs._samples == {}
     assert bus.rejected == [
-        "on agent/a/contribution from a: expected a contribution for a tick in -256..1 (the open tick is 0), got one for tick 2",
-        "on agent/a/contribution from a: expected a contribution for a tick in -256..1 (the open tick is 0), got one for tick 1000000000",
-        "on agent/a/contribution from a: expected a contribution for a tick in -256..1 (the open tick is 0), got one for tick -300",
-        "on device/dev/sample from dev: expected a sample stamped with a tick in -256..1 (the open tick is 0), got tick 1000000000",
+        "on agent/a/contribution from a: expected a contribution for a tick in -4096..1 (the open tick is 0), got one for tick 2",
+        "on agent/a/contribution from a: expected a contribution for a tick in -4096..1 (the open tick is 0), got one for tick 1000000000",
+        "on agent/a/contribution from a: expected a contribution for a tick in -4096..1 (the open tick is 0), got one for tick -5000",
+        "on device/dev/sample from dev: expected a sample stamped with a tick in -4096..1 (the open tick is 0), got tick 1000000000",
     ]
 
 
