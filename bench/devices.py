@@ -29,6 +29,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from ardoise.bus.mcapfile import read  # noqa: E402
+from ardoise.bus.process import leave  # noqa: E402
 from tests.integration.conftest import start_in_thread, write_launch  # noqa: E402
 
 
@@ -204,4 +205,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    leave(main())  # zenoh's native threads must not outlive finalisation (bus/process.py)

@@ -34,6 +34,7 @@ sys.path.insert(0, str(ROOT))
 
 from ardoise.bus import codec, keys  # noqa: E402
 from ardoise.bus import messages as m  # noqa: E402
+from ardoise.bus.process import leave  # noqa: E402
 from ardoise.devices.sources import source_for  # noqa: E402
 from ardoise.launch.load import load as load_launch  # noqa: E402
 from ardoise.sim.physics.world import PhysicsWorld  # noqa: E402
@@ -154,4 +155,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    leave(main())  # zenoh's native threads must not outlive finalisation (bus/process.py)

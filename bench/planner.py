@@ -50,6 +50,7 @@ from ardoise.agents.registry import build
 from ardoise.agents.runner import snapshot_at, snapshot_keys
 from ardoise.bus import codec, keys
 from ardoise.bus.mcapfile import read
+from ardoise.bus.process import leave
 from ardoise.cli import scenario_path
 from ardoise.errors import ArdoiseError
 from ardoise.launch import launcher
@@ -360,4 +361,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    leave(main())  # zenoh's native threads must not outlive finalisation (bus/process.py)

@@ -24,12 +24,12 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
-import sys
 import tempfile
 from pathlib import Path
 
 import msgspec
 
+from ardoise.bus.process import leave
 from ardoise.cli import scenario_path
 from ardoise.launch import launcher
 from ardoise.launch.load import load as load_launch
@@ -102,4 +102,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    leave(main())  # zenoh's native threads must not outlive finalisation (bus/process.py)

@@ -5,9 +5,11 @@ from __future__ import annotations
 import argparse
 import gc
 import logging
+import os
 import signal
 import sys
 from collections.abc import Callable
+from typing import NoReturn
 
 from ardoise.bus.session import add_bus_flags, bus_from_args
 
@@ -35,6 +37,20 @@ def exit_status(code: int | None) -> int:
     if code is None:
         return 1
     return 128 - code if code < 0 else code
+
+
+def leave(code: int | None) -> NoReturn:
+    """Exit with ``code`` after flushing, without interpreter finalisation.
+
+    zenoh's native threads may still deliver a callback while Python finalises, which aborts
+    the process ("FATAL: exception not rethrown", SIGABRT); every session is closed by then,
+    so nothing is lost by skipping finalisation. For a program's last line (the console
+    script, the benchmarks), never for a library call.
+    """
+    logging.shutdown()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code if isinstance(code, int) else 1)
 
 
 def parser(prog: str, description: str) -> argparse.ArgumentParser:
@@ -71,4 +87,4 @@ def on_signals(stop: Callable[[], None]) -> None:
     signal.signal(signal.SIGTERM, handler)
 
 
-__all__ = ["describe_exit", "exit_status", "parser", "setup_logging", "on_signals", "bus_from_args"]
+__all__ = ["describe_exit", "exit_status", "leave", "parser", "setup_logging", "on_signals", "bus_from_args"]

@@ -11,8 +11,6 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
-import logging
-import os
 import subprocess
 import sys
 import time
@@ -23,6 +21,7 @@ from typing import Any
 
 import msgspec
 
+from ardoise.bus.process import leave
 from ardoise.bus.session import add_bus_flags
 from ardoise.errors import ArdoiseError, require
 from ardoise.spec import limits
@@ -422,17 +421,8 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def entry() -> None:
-    """The console script: run, flush, and leave without interpreter finalisation.
-
-    zenoh's native threads may still deliver a callback while Python finalises,
-    which aborts the process ("FATAL: exception not rethrown"); every session is
-    closed by then, so nothing is lost by skipping finalisation.
-    """
-    code = main()
-    logging.shutdown()
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os._exit(code if isinstance(code, int) else 1)
+    """The console script: run, then leave without interpreter finalisation (``bus.process.leave``)."""
+    leave(main())
 
 
 if __name__ == "__main__":
