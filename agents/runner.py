@@ -107,9 +107,15 @@ class AgentRunner:
         while len(order) > HISTORY:
             hist.pop(order.popleft(), None)
 
+    def _believed(self, key: Key, writer: str) -> bool:
+        """Whether ``writer`` may write ``key`` (bus/keys.py); if not, the value is refused and recorded."""
+        if key.may_write(writer):
+            return True
+        self.bus.reject(DecodeError(key.name, f"a value written by {key.writer}", f"one written by {writer}", writer))
+        return False
+
     def _on_state(self, key: Key, msg: Any, writer: str) -> None:
-        if writer != key.writer:  # only the sim writes the blackboard: a forgery would poison a snapshot
-            self.bus.reject(DecodeError(key.name, f"a value written by {key.writer}", f"one written by {writer}", writer))
+        if not self._believed(key, writer):  # only the sim writes the blackboard: a forgery would poison a snapshot
             return
         with self._lock:
             self._remember(key, msg)
@@ -177,8 +183,7 @@ class AgentRunner:
             key = wanted.get(name)
             if key is None:
                 continue
-            if writer != key.writer:  # a foreign store's answer: never part of a snapshot
-                self.bus.reject(DecodeError(name, f"a value written by {key.writer}", f"one written by {writer}", writer))
+            if not self._believed(key, writer):  # a foreign store's answer: never part of a snapshot
                 continue
             try:
                 self._remember(key, codec.decode(key, payload, writer))

@@ -33,12 +33,14 @@ import tempfile
 import textwrap
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import zenoh
 
 from ardoise.bus import codec, keys
 from ardoise.bus import messages as m
+from ardoise.bus.process import leave
 from ardoise.bus.session import BusConfig, free_port, zenoh_config
 from ardoise.launch import launcher
 from ardoise.launch.load import load as load_launch
@@ -254,8 +256,8 @@ def dora_dataflow(n: int, ticks: int, scripts: str = "", out: str | None = None,
     return "\n".join(lines) + "\n"
 
 
-def _dora_nodes(tag: str) -> dict[str, list[int]]:
-    """The master and replier processes of the dora run whose result file is ``tag``."""
+def _processes(role_of: Callable[[list[bytes]], str | None]) -> dict[str, list[int]]:
+    """This machine's processes by role: ``role_of(argv)`` names a process's role, or None to leave it out."""
     roles: dict[str, list[int]] = {}
     for entry in Path("/proc").iterdir():
         if not entry.name.isdigit():
@@ -264,12 +266,21 @@ def _dora_nodes(tag: str) -> dict[str, list[int]]:
             argv = (entry / "cmdline").read_bytes().split(b"\0")
         except OSError:
             continue
-        if tag.encode() not in argv:
-            continue
-        for role in ("master", "replier"):
-            if any(a.endswith(f"{role}.py".encode()) for a in argv):
-                roles.setdefault(role, []).append(int(entry.name))
+        role = role_of(argv)
+        if role is not None:
+            roles.setdefault(role, []).append(int(entry.name))
     return roles
+
+
+def _dora_nodes(tag: str) -> dict[str, list[int]]:
+    """The master and replier processes of the dora run whose result file is ``tag``."""
+
+    def role_of(argv: list[bytes]) -> str | None:
+        if tag.encode() not in argv:
+            return None
+        return next((role for role in ("master", "replier") if any(a.endswith(f"{role}.py".encode()) for a in argv)), None)
+
+    return _processes(role_of)
 
 
 def dora_lockstep(n: int, ticks: int, cpu: dict[str, float] | None = None, timeout_s: float | None = None) -> float:
@@ -311,19 +322,14 @@ def dora_lockstep(n: int, ticks: int, cpu: dict[str, float] | None = None, timeo
 
 def _children_by_role(out: Path) -> dict[str, list[int]]:
     """The ardoise processes of a run writing under ``out``, by role (sim, recorder, agent)."""
-    roles: dict[str, list[int]] = {}
-    for entry in Path("/proc").iterdir():
-        if not entry.name.isdigit():
-            continue
-        try:
-            argv = (entry / "cmdline").read_bytes().split(b"\0")
-        except OSError:
-            continue
+
+    def role_of(argv: list[bytes]) -> str | None:
         if b"ardoise.cli" not in argv or not any(str(out).encode() in a for a in argv):
-            continue
+            return None
         command = argv[argv.index(b"ardoise.cli") + 1].decode()
-        roles.setdefault({"record": "recorder"}.get(command, command), []).append(int(entry.name))
-    return roles
+        return {"record": "recorder"}.get(command, command)
+
+    return _processes(role_of)
 
 
 SCENE = """
@@ -449,4 +455,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    leave(main())  # zenoh's native threads must not outlive finalisation (bus/process.py)

@@ -18,6 +18,14 @@ JOURNAL_AHEAD = 4096  # the recorder refuses a journal seq further than this pas
 INBOX_PER_AGENT = LATE_TICKS + 2  # contributions the master holds per agent at most
 
 
+def outside_open_tick(tick: int, now: int) -> str | None:
+    """What a message stamped ``tick`` should have been stamped, while tick ``now`` is open: a tick
+    no later than the next one and no more than ``LATE_TICKS`` old; None when it is inside."""
+    if now - LATE_TICKS <= tick <= now + 1:
+        return None
+    return f"a tick in {now - LATE_TICKS}..{now + 1} (the open tick is {now})"
+
+
 def tick_refusal(tick: int, last: int, writer: str) -> tuple[str, str] | None:
     """Why a ``tick`` message from ``writer`` must be refused by a process whose last tick is
     ``last`` (-1: none yet), as (expected, got); None when it is to be taken (``tick == last``

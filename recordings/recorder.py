@@ -34,7 +34,6 @@ from ardoise.errors import DecodeError
 
 log = logging.getLogger(__name__)
 
-SIM = "sim"  # the one writer of the deterministic keys (contributions come through its ledger)
 ACK_EVERY = 8
 HOLD_MAX = 64  # journals held after a gap before the missing ones are given up (counted as dropped)
 POLL_S = 0.002  # lockstep: how often the writer drains the bus [s]
@@ -204,7 +203,7 @@ class Recorder:
             self.drops[keys.JOURNAL.name] += first - self._journalled - 1
             self._journalled = first - 1
 
-    def _release_held(self, writer: str = SIM) -> None:
+    def _release_held(self, writer: str = keys.SIM) -> None:
         name = keys.JOURNAL.name
         while (nxt := self._held.pop(self._journalled + 1, None)) is not None:
             for topic, raw in nxt.entries:  # the master's deterministic stream, in the order it produced it

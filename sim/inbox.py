@@ -41,8 +41,9 @@ class Inbox:
 
     def offer(self, msg: m.Contribution, payload: bytes, now: int) -> Offered:
         """File ``msg`` (its bytes ``payload``) while tick ``now`` is the last opened."""
-        if not now - windows.LATE_TICKS <= msg.tick <= now + 1:
-            return Offered(False, (f"a contribution for a tick in {now - windows.LATE_TICKS}..{now + 1} (the open tick is {now})", f"one for tick {msg.tick}"))
+        outside = windows.outside_open_tick(msg.tick, now)
+        if outside is not None:
+            return Offered(False, (f"a contribution for {outside}", f"one for tick {msg.tick}"))
         slot = (msg.tick, msg.agent)
         with self._lock:
             if slot in self._items or (self.drop_closed and msg.tick <= self._closed):

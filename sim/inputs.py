@@ -62,8 +62,9 @@ class LiveInputs:
         if writer != device or msg.device != device:
             self._reject(key.name, writer, f"a sample of device {device} written by it", f"device={msg.device!r} written by {writer!r}")
             return None
-        if not now - windows.LATE_TICKS <= msg.tick <= now + 1:
-            self._reject(key.name, writer, f"a sample stamped with a tick in {now - windows.LATE_TICKS}..{now + 1} (the open tick is {now})", f"tick {msg.tick}")
+        outside = windows.outside_open_tick(msg.tick, now)
+        if outside is not None:
+            self._reject(key.name, writer, f"a sample stamped with {outside}", f"tick {msg.tick}")
             return None
         with self._lock:
             last = self._samples.get(device)

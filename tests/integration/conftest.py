@@ -134,6 +134,36 @@ def start_in_thread(path: Path, out: Path, recording: Path | None = None) -> Run
     return Running(t, result, endpoint, launch.run_id, stop)
 
 
+class TickWatch:
+    """The ticks of run ``run_id`` as a foreign zenoh session sees them (a test's watcher)."""
+
+    def __init__(self, session: object, run_id: str) -> None:
+        from ardoise.bus import codec, keys
+
+        self.ticks: list[int] = []
+        self._seen = threading.Condition()
+
+        def on_tick(sample) -> None:  # type: ignore[no-untyped-def]  # a zenoh.Sample
+            with self._seen:
+                self.ticks.append(codec.decode(keys.TICK, sample.payload.to_bytes()).tick)
+                self._seen.notify_all()
+
+        self._sub = session.declare_subscriber(f"ardoise/{run_id}/tick", on_tick)  # type: ignore[attr-defined]  # a zenoh.Session
+
+    @property
+    def last(self) -> int:
+        with self._seen:
+            return self.ticks[-1] if self.ticks else -1
+
+    def wait_until(self, tick: int, deadline_s: float, what: str) -> None:
+        """Wait until a tick >= ``tick`` has been seen; fail naming ``what`` after ``deadline_s``."""
+        with self._seen:
+            assert self._seen.wait_for(lambda: bool(self.ticks) and self.ticks[-1] >= tick, deadline_s), what
+
+    def close(self) -> None:
+        self._sub.undeclare()
+
+
 @pytest.fixture
 def out(tmp_path: Path) -> Path:
     return tmp_path / "runs"

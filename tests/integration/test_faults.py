@@ -8,7 +8,6 @@ sim ◀──contribution── agents (one of them dies, or misbehaves)
 from __future__ import annotations
 
 import json
-import threading
 from pathlib import Path
 
 import zenoh
@@ -18,7 +17,7 @@ from ardoise.bus import messages as m
 from ardoise.bus.mcapfile import read
 from ardoise.bus.session import BusConfig, zenoh_config
 
-from .conftest import cli, start_in_thread, write_launch
+from .conftest import TickWatch, cli, start_in_thread, write_launch
 
 USER_AGENTS = """
 import os, signal
@@ -117,18 +116,9 @@ def test_foreign_malformed_messages_are_rejected_and_the_run_completes(tmp_path:
     run = start_in_thread(path, out, rec)
     head = f"ardoise/{run.run_id}/"
     conf = zenoh_config(BusConfig(connect=[run.endpoint]))
-    seen = threading.Condition()
-    ticks: list[int] = []
-
-    def on_tick(sample: zenoh.Sample) -> None:
-        with seen:
-            ticks.append(codec.decode(keys.TICK, sample.payload.to_bytes()).tick)
-            seen.notify_all()
-
     with zenoh.open(conf) as s:
-        sub = s.declare_subscriber(head + "tick", on_tick)
-        with seen:
-            assert seen.wait_for(lambda: ticks, 60), "the run never ticked"
+        watch = TickWatch(s, run.run_id)
+        watch.wait_until(0, 60, "the run never ticked")
         # late join: the latest value of every blackboard key
         latest = {str(r.ok.key_expr)[len(head) :]: r.ok.payload.to_bytes() for r in s.get(head + "**", timeout=5) if r.ok}
         assert {"world/scene", "tick", "control/state"} <= set(latest)
@@ -140,10 +130,9 @@ def test_foreign_malformed_messages_are_rejected_and_the_run_completes(tmp_path:
         s.put(head + "agent/attraction/contribution", forged, attachment=att)
         s.put(head + "world/poses", b'{"schema":"Poses/1","tick":5,"poses":{"body":{"position":[1e999,0,0]}}}', attachment=att)
         s.put(head + "control/request", b'{"schema":"ControlRequest/1","tick":1,"sender":"x","agent":"nobody","rate":2}', attachment=att)
-        with seen:
-            injected_at = ticks[-1]
-            assert seen.wait_for(lambda: ticks[-1] >= injected_at + 20, 60), "the run stopped after the garbage"
-        sub.undeclare()
+        injected_at = watch.last
+        watch.wait_until(injected_at + 20, 60, "the run stopped after the garbage")
+        watch.close()
     run.stop.set()  # the test has what it needs: stop the run (Ctrl-C path)
     result = run.join()
     assert result.code in (0, 130), result.failures

@@ -15,7 +15,6 @@ from __future__ import annotations
 import json
 import os
 import signal
-import threading
 from pathlib import Path
 
 import pytest
@@ -26,10 +25,10 @@ from ardoise.bus import messages as m
 from ardoise.bus.mcapfile import read
 from ardoise.bus.session import BusConfig, zenoh_config
 
-from .conftest import start_in_thread, write_launch
+from .conftest import TickWatch, start_in_thread, write_launch
 
 USER_AGENTS = """
-import os, time
+import os
 from ardoise.agents.base import Contribution
 from ardoise.bus import keys
 from ardoise.bus import messages as m
@@ -48,18 +47,6 @@ class Crash:
             os._exit(3)
         return Contribution({keys.LEADER_MOTION: m.Motion(translation=(0.0, 0.001, 0.0))})
 
-
-class Slow:
-    '''A costly planner: each step takes `think_s` of wall clock (the workload, not a synchronisation).'''
-    reads = ()
-    writes = (keys.LEADER_MOTION,)
-
-    def __init__(self, think_s: float = 0.01):
-        self.think_s = think_s
-
-    def step(self, snapshot):
-        time.sleep(self.think_s)
-        return Contribution({keys.LEADER_MOTION: m.Motion(translation=(0.0, 0.001, 0.0))})
 """
 MAX_TICKS = 100_000
 HEAD = f"run: lost\nmax_ticks: {MAX_TICKS}\nscene: scene.yaml\nstop_on_goal: false\nstall_timeout_s: 600\n"
@@ -114,25 +101,16 @@ def test_an_agent_that_crashes_without_restart_ends_the_run_promptly(tmp_path: P
 def test_a_sigkilled_recorder_is_reported_lost_not_as_back_pressure(tmp_path: Path, out: Path) -> None:
     """SIGKILL the recorder of a lockstep run: exit code 3 and "recorder lost (killed by SIGKILL)",
     without waiting out the stall timeout on the recorder's back-pressure."""
-    agents = "agents:\n  - {name: attraction, kind: attraction}\n  - {name: slow, kind: 'user_agents:Slow'}\n"
-    path = write_launch(tmp_path / "rec", HEAD + agents, files={"user_agents.py": USER_AGENTS})
+    agents = "agents:\n  - {name: attraction, kind: attraction}\n  - {name: repulsion, kind: repulsion}\n"
+    path = write_launch(tmp_path / "rec", HEAD + agents)
     rec = tmp_path / "rec.mcap"
     run = start_in_thread(path, out, rec)
-    seen = threading.Condition()
-    ticks: list[int] = []
-
-    def on_tick(sample: zenoh.Sample) -> None:
-        with seen:
-            ticks.append(codec.decode(keys.TICK, sample.payload.to_bytes()).tick)
-            seen.notify_all()
-
     with zenoh.open(zenoh_config(BusConfig(connect=[run.endpoint]))) as s:
-        sub = s.declare_subscriber(f"ardoise/{run.run_id}/tick", on_tick)
-        with seen:
-            assert seen.wait_for(lambda: ticks and ticks[-1] >= 20, 60), "the run never reached tick 20"
+        watch = TickWatch(s, run.run_id)
+        watch.wait_until(20, 60, "the run never reached tick 20")
         (pid,) = _pids_of(str(rec))  # the recorder: its command line names the recording
         os.kill(pid, signal.SIGKILL)
-        sub.undeclare()
+        watch.close()
     result = run.join(120)
     assert result.code == 3, (result.code, result.failures, _launcher_lines(result))
     assert result.reason == "recorder lost (killed by SIGKILL)", result.reason

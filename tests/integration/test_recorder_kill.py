@@ -51,7 +51,9 @@ from ardoise.bus import messages as m
 
 
 class Slow:
-    # A costly planner: each step takes `think_s` of wall clock (the workload, not a synchronisation).
+    # A costly planner: each step takes `think_s` of wall clock. It sets the lockstep rate this test
+    # needs (a chunk filling in seconds, so that only the 0.5 s time bound can save the last ticks):
+    # the workload, not a synchronisation.
     reads = ()
     writes = (keys.LEADER_MOTION,)
 
